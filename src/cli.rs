@@ -132,6 +132,14 @@ enum Command {
 
 #[derive(Subcommand, Debug)]
 enum ExportTarget {
+    /// The OpenFOAM case of the scene's fluid for our solver fluidizeFoam (adapters/openfoam):
+    /// run it with `blockMesh -case DIR` and `fluidizeFoam -case DIR`.
+    Openfoam {
+        case: PathBuf,
+        dir: PathBuf,
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+    },
     /// A LIGGGHTS 3.8 deck (in.fluidize + particles.data); run it with `liggghts -in DIR/in.fluidize`.
     Liggghts {
         case: PathBuf,
@@ -257,6 +265,9 @@ pub fn main() -> i32 {
         Command::Export {
             target: ExportTarget::Liggghts { case, dir, set },
         } => export_liggghts(&case, &set, &dir),
+        Command::Export {
+            target: ExportTarget::Openfoam { case, dir, set },
+        } => crate::backends::openfoam::case::export_command(&case, &set, &dir),
         Command::Compare {
             case,
             set,

@@ -1,3 +1,4 @@
-//! Back ends that implement the side traits with external codes (LIGGGHTS, later OpenFOAM).
+//! Back ends that implement the side traits with external codes (LIGGGHTS, OpenFOAM).
 
 pub mod liggghts;
+pub mod openfoam;
