@@ -1,0 +1,496 @@
+//! The shared-memory exchange with the OpenFOAM solver: one file mapped by both processes
+//! (memmap2 here, mmap in C++), laid out as adapters/openfoam/fluidizeShm.H says -- that
+//! header is the single authority; the constants below copy it and a test
+//! (tests/openfoam_shm.rs) parses the header and checks that they agree.
+//!
+//! [`Segment::create`] makes the file (mode 0600, a name unique to this run, stale segments of
+//! dead runs removed), fills the header and the array offsets (each a multiple of 64 bytes);
+//! dropping the [`Segment`] removes the file, also after a failure. A side publishes by writing
+//! its arrays and then its counter (release); [`Segment::wait_solver`] waits for the solver's
+//! counter (acquire), spinning briefly and then sleeping, with a timeout and a liveness check.
+
+use super::OpenFoamError;
+use memmap2::MmapMut;
+use std::fs::OpenOptions;
+use std::os::unix::fs::OpenOptionsExt;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+
+pub const MAGIC: u64 = 0x004d48535a444c46;
+pub const LAYOUT_VERSION: u32 = 1;
+pub const ALIGN: u64 = 64;
+pub const HEADER_BYTES: u64 = 1024;
+pub const MESSAGE_BYTES: u64 = 256;
+
+pub const OFF_MAGIC: u64 = 0;
+pub const OFF_LAYOUT_VERSION: u64 = 8;
+pub const OFF_HEADER_BYTES: u64 = 12;
+pub const OFF_N_CELLS: u64 = 16;
+pub const OFF_N_POINTS: u64 = 24;
+pub const OFF_HOST_PID: u64 = 32;
+pub const OFF_SOLVER_PID: u64 = 40;
+pub const OFF_TIME: u64 = 48;
+pub const OFF_DT: u64 = 56;
+pub const OFF_HOST_SEQ: u64 = 64;
+pub const OFF_SOLVER_SEQ: u64 = 128;
+pub const OFF_STATUS: u64 = 192;
+pub const OFF_SOLVER_STATUS: u64 = 196;
+pub const OFF_SOLVER_VERSION: u64 = 200;
+pub const OFF_N_POINTS_USED: u64 = 208;
+pub const OFF_OFFSETS: u64 = 256;
+pub const OFF_MESSAGE: u64 = 512;
+
+pub const STATUS_RUNNING: u32 = 1;
+pub const STATUS_SHUTDOWN: u32 = 2;
+
+pub const SOLVER_STARTING: u32 = 0;
+pub const SOLVER_READY: u32 = 1;
+pub const SOLVER_ERROR: u32 = 2;
+pub const SOLVER_STOPPED: u32 = 3;
+
+/// The arrays of the segment, by their index in the offsets table.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u64)]
+pub enum Array {
+    CellCentres = 0,
+    CellVolumes = 1,
+    Velocity = 2,
+    Pressure = 3,
+    PressureGradient = 4,
+    PointCells = 5,
+    PatchFlow = 6,
+    SolverStats = 7,
+    Points = 8,
+    VoidFraction = 9,
+    VoidFractionOld = 10,
+    Ksl = 11,
+    ParticleVelocity = 12,
+    ExplicitSource = 13,
+    InletVelocity = 14,
+}
+pub const N_ARRAYS: u64 = 15;
+pub const N_FACES: u64 = 6;
+pub const N_STATS: u64 = 8;
+
+/// Every constant of fluidizeShm.H, by its name there (for the test that parses it).
+pub const LAYOUT_CONSTANTS: &[(&str, u64)] = &[
+    ("MAGIC", MAGIC),
+    ("LAYOUT_VERSION", LAYOUT_VERSION as u64),
+    ("ALIGN", ALIGN),
+    ("HEADER_BYTES", HEADER_BYTES),
+    ("MESSAGE_BYTES", MESSAGE_BYTES),
+    ("OFF_MAGIC", OFF_MAGIC),
+    ("OFF_LAYOUT_VERSION", OFF_LAYOUT_VERSION),
+    ("OFF_HEADER_BYTES", OFF_HEADER_BYTES),
+    ("OFF_N_CELLS", OFF_N_CELLS),
+    ("OFF_N_POINTS", OFF_N_POINTS),
+    ("OFF_HOST_PID", OFF_HOST_PID),
+    ("OFF_SOLVER_PID", OFF_SOLVER_PID),
+    ("OFF_TIME", OFF_TIME),
+    ("OFF_DT", OFF_DT),
+    ("OFF_HOST_SEQ", OFF_HOST_SEQ),
+    ("OFF_SOLVER_SEQ", OFF_SOLVER_SEQ),
+    ("OFF_STATUS", OFF_STATUS),
+    ("OFF_SOLVER_STATUS", OFF_SOLVER_STATUS),
+    ("OFF_SOLVER_VERSION", OFF_SOLVER_VERSION),
+    ("OFF_N_POINTS_USED", OFF_N_POINTS_USED),
+    ("OFF_OFFSETS", OFF_OFFSETS),
+    ("OFF_MESSAGE", OFF_MESSAGE),
+    ("STATUS_RUNNING", STATUS_RUNNING as u64),
+    ("STATUS_SHUTDOWN", STATUS_SHUTDOWN as u64),
+    ("SOLVER_STARTING", SOLVER_STARTING as u64),
+    ("SOLVER_READY", SOLVER_READY as u64),
+    ("SOLVER_ERROR", SOLVER_ERROR as u64),
+    ("SOLVER_STOPPED", SOLVER_STOPPED as u64),
+    ("ARRAY_CELL_CENTRES", Array::CellCentres as u64),
+    ("ARRAY_CELL_VOLUMES", Array::CellVolumes as u64),
+    ("ARRAY_VELOCITY", Array::Velocity as u64),
+    ("ARRAY_PRESSURE", Array::Pressure as u64),
+    ("ARRAY_PRESSURE_GRADIENT", Array::PressureGradient as u64),
+    ("ARRAY_POINT_CELLS", Array::PointCells as u64),
+    ("ARRAY_PATCH_FLOW", Array::PatchFlow as u64),
+    ("ARRAY_SOLVER_STATS", Array::SolverStats as u64),
+    ("ARRAY_POINTS", Array::Points as u64),
+    ("ARRAY_VOID_FRACTION", Array::VoidFraction as u64),
+    ("ARRAY_VOID_FRACTION_OLD", Array::VoidFractionOld as u64),
+    ("ARRAY_KSL", Array::Ksl as u64),
+    ("ARRAY_PARTICLE_VELOCITY", Array::ParticleVelocity as u64),
+    ("ARRAY_EXPLICIT_SOURCE", Array::ExplicitSource as u64),
+    ("ARRAY_INLET_VELOCITY", Array::InletVelocity as u64),
+    ("N_ARRAYS", N_ARRAYS),
+    ("N_FACES", N_FACES),
+    ("N_STATS", N_STATS),
+];
+
+/// Entries and bytes per entry of each array for `cells` cells and `points` points.
+fn array_shape(which: u64, cells: u64, points: u64) -> (u64, u64) {
+    match which {
+        0 | 2 | 4 | 12 | 13 => (3 * cells, 8),
+        1 | 3 | 9 | 10 | 11 => (cells, 8),
+        5 => (points, 4),
+        6 => (N_FACES, 8),
+        7 => (N_STATS, 8),
+        8 => (3 * points, 8),
+        14 => (3 * N_FACES, 8),
+        _ => unreachable!("array index {which} >= N_ARRAYS"),
+    }
+}
+
+/// The byte offset of every array and the total size, arrays 64-byte aligned after the header.
+pub fn layout(cells: u64, points: u64) -> ([u64; N_ARRAYS as usize], u64) {
+    let mut offsets = [0u64; N_ARRAYS as usize];
+    let mut at = HEADER_BYTES;
+    for (which, off) in offsets.iter_mut().enumerate() {
+        *off = at;
+        let (n, bytes) = array_shape(which as u64, cells, points);
+        at += (n * bytes).div_ceil(ALIGN) * ALIGN;
+    }
+    (offsets, at.max(HEADER_BYTES + ALIGN))
+}
+
+/// What a wait for the solver ended with.
+#[derive(Debug, Clone, PartialEq)]
+pub enum WaitError {
+    /// The solver wrote SOLVER_ERROR with this message.
+    SolverError(String),
+    /// The liveness check said the peer is gone (its reason).
+    PeerGone(String),
+    /// No answer within the timeout.
+    Timeout(Duration),
+}
+
+/// A mapped exchange segment, created by fluidize; removed from disk when dropped.
+pub struct Segment {
+    path: PathBuf,
+    map: MmapMut,
+    offsets: [u64; N_ARRAYS as usize],
+    cells: usize,
+    points: usize,
+}
+
+impl std::fmt::Debug for Segment {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Segment")
+            .field("path", &self.path)
+            .field("cells", &self.cells)
+            .field("points", &self.points)
+            .finish()
+    }
+}
+
+/// The folder segments go to by default: /dev/shm when there is one, else `fallback`.
+pub fn default_dir(fallback: &Path) -> PathBuf {
+    let shm = Path::new("/dev/shm");
+    if shm.is_dir() {
+        shm.to_path_buf()
+    } else {
+        fallback.to_path_buf()
+    }
+}
+
+const NAME_PREFIX: &str = "fluidize-of-";
+
+/// Is process `pid` alive (Linux: /proc/PID exists)?
+pub fn process_alive(pid: u32) -> bool {
+    Path::new("/proc").join(pid.to_string()).exists()
+}
+
+/// Removes segments in `dir` left by runs whose process is gone (names carry the creator's
+/// pid); returns how many.
+pub fn remove_stale(dir: &Path) -> usize {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return 0;
+    };
+    let mut removed = 0;
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Some(rest) = name.strip_prefix(NAME_PREFIX) else {
+            continue;
+        };
+        let pid = rest.split('-').next().and_then(|p| p.parse::<u32>().ok());
+        if let Some(pid) = pid {
+            if pid != std::process::id()
+                && !process_alive(pid)
+                && std::fs::remove_file(e.path()).is_ok()
+            {
+                removed += 1;
+            }
+        }
+    }
+    removed
+}
+
+impl Segment {
+    /// Creates a new segment in `dir` for `cells` cells and up to `points` points: a name
+    /// unique to this process and moment (`fluidize-of-PID-NANOS-N.shm`, created exclusively,
+    /// mode 0600), the header filled (magic, version, sizes, offsets, our pid, status
+    /// RUNNING, both counters 0). Stale segments of dead runs in `dir` are removed first.
+    pub fn create(dir: &Path, cells: usize, points: usize) -> Result<Segment, OpenFoamError> {
+        static COUNTER: AtomicU64 = AtomicU64::new(0);
+        remove_stale(dir);
+        let nanos = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_nanos())
+            .unwrap_or(0);
+        let name = format!(
+            "{NAME_PREFIX}{}-{nanos}-{}.shm",
+            std::process::id(),
+            COUNTER.fetch_add(1, Ordering::Relaxed)
+        );
+        let path = dir.join(name);
+        let (offsets, bytes) = layout(cells as u64, points as u64);
+        let file = OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create_new(true)
+            .mode(0o600)
+            .open(&path)
+            .map_err(|e| OpenFoamError::io(&path, e))?;
+        file.set_len(bytes)
+            .map_err(|e| OpenFoamError::io(&path, e))?;
+        // SAFETY: the file is ours (created exclusively, mode 0600); the only other process
+        // mapping it is the solver we start, which follows fluidizeShm.H.
+        let map = unsafe { MmapMut::map_mut(&file) }.map_err(|e| OpenFoamError::io(&path, e))?;
+        let mut seg = Segment {
+            path,
+            map,
+            offsets,
+            cells,
+            points,
+        };
+        seg.put_u64(OFF_MAGIC, MAGIC);
+        seg.put_u32(OFF_LAYOUT_VERSION, LAYOUT_VERSION);
+        seg.put_u32(OFF_HEADER_BYTES, HEADER_BYTES as u32);
+        seg.put_u64(OFF_N_CELLS, cells as u64);
+        seg.put_u64(OFF_N_POINTS, points as u64);
+        seg.put_u64(OFF_HOST_PID, std::process::id() as u64);
+        for (i, off) in offsets.iter().enumerate() {
+            seg.put_u64(OFF_OFFSETS + 8 * i as u64, *off);
+        }
+        seg.atomic32(OFF_STATUS)
+            .store(STATUS_RUNNING, Ordering::Release);
+        seg.map.flush().map_err(|e| OpenFoamError::io(&seg.path, e))?;
+        Ok(seg)
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    pub fn cells(&self) -> usize {
+        self.cells
+    }
+
+    pub fn points(&self) -> usize {
+        self.points
+    }
+
+    fn put_u64(&mut self, off: u64, v: u64) {
+        let o = off as usize;
+        self.map[o..o + 8].copy_from_slice(&v.to_le_bytes());
+    }
+
+    fn put_u32(&mut self, off: u64, v: u32) {
+        let o = off as usize;
+        self.map[o..o + 4].copy_from_slice(&v.to_le_bytes());
+    }
+
+    /// A plain header field (not a counter), read as u64.
+    pub fn header_u64(&self, off: u64) -> u64 {
+        let o = off as usize;
+        u64::from_le_bytes(self.map[o..o + 8].try_into().expect("8 bytes"))
+    }
+
+    /// Writes the time and step of the step asked for.
+    pub fn set_time(&mut self, time: f64, dt: f64) {
+        self.put_u64(OFF_TIME, time.to_bits());
+        self.put_u64(OFF_DT, dt.to_bits());
+    }
+
+    /// Points to locate this step (the first `n` of the points array).
+    pub fn set_points_used(&mut self, n: usize) {
+        self.put_u64(OFF_N_POINTS_USED, n as u64);
+    }
+
+    fn atomic64(&self, off: u64) -> &AtomicU64 {
+        // SAFETY: off is one of the 8-aligned counter offsets inside the header of a
+        // page-aligned map; AtomicU64 has the layout of u64.
+        unsafe { AtomicU64::from_ptr(self.map.as_ptr().add(off as usize) as *mut u64) }
+    }
+
+    fn atomic32(&self, off: u64) -> &AtomicU32 {
+        // SAFETY: as atomic64, 4-aligned.
+        unsafe { AtomicU32::from_ptr(self.map.as_ptr().add(off as usize) as *mut u32) }
+    }
+
+    /// The solver's counter (acquire).
+    pub fn solver_seq(&self) -> u64 {
+        self.atomic64(OFF_SOLVER_SEQ).load(Ordering::Acquire)
+    }
+
+    /// The solver's status word (acquire).
+    pub fn solver_status(&self) -> u32 {
+        self.atomic32(OFF_SOLVER_STATUS).load(Ordering::Acquire)
+    }
+
+    /// The layout version the solver said it speaks (0 before it has).
+    pub fn solver_version(&self) -> u32 {
+        self.atomic32(OFF_SOLVER_VERSION).load(Ordering::Acquire)
+    }
+
+    /// The solver's error text (empty when none).
+    pub fn message(&self) -> String {
+        let o = OFF_MESSAGE as usize;
+        let raw = &self.map[o..o + MESSAGE_BYTES as usize];
+        let end = raw.iter().position(|&b| b == 0).unwrap_or(raw.len());
+        String::from_utf8_lossy(&raw[..end]).into_owned()
+    }
+
+    /// Publishes our step `seq`: everything written before it becomes visible to the solver.
+    pub fn publish(&self, seq: u64) {
+        self.atomic64(OFF_HOST_SEQ).store(seq, Ordering::Release);
+    }
+
+    /// Asks the solver to stop after `seq - 1` steps, publishing `seq`.
+    pub fn request_shutdown(&self, seq: u64) {
+        self.atomic32(OFF_STATUS)
+            .store(STATUS_SHUTDOWN, Ordering::Release);
+        self.publish(seq);
+    }
+
+    /// Waits until the solver's counter reaches `want`: spins for a few microseconds, then
+    /// sleeps 20 us per look, calling `alive` every 10 ms (it returns Err(reason) when the
+    /// peer is gone). SOLVER_ERROR ends the wait with the solver's message.
+    pub fn wait_solver(
+        &self,
+        want: u64,
+        timeout: Duration,
+        mut alive: impl FnMut() -> Result<(), String>,
+    ) -> Result<(), WaitError> {
+        for _ in 0..2000 {
+            if self.solver_seq() >= want {
+                return Ok(());
+            }
+            std::hint::spin_loop();
+        }
+        let start = Instant::now();
+        let mut last_check = start;
+        loop {
+            if self.solver_seq() >= want {
+                return Ok(());
+            }
+            if self.solver_status() == SOLVER_ERROR {
+                return Err(WaitError::SolverError(self.message()));
+            }
+            std::thread::sleep(Duration::from_micros(20));
+            let now = Instant::now();
+            if now.duration_since(last_check) >= Duration::from_millis(10) {
+                last_check = now;
+                alive().map_err(WaitError::PeerGone)?;
+                if now.duration_since(start) > timeout {
+                    return Err(WaitError::Timeout(timeout));
+                }
+            }
+        }
+    }
+
+    fn range(&self, which: Array) -> (usize, usize) {
+        let (n, _) = array_shape(which as u64, self.cells as u64, self.points as u64);
+        (self.offsets[which as usize] as usize, n as usize)
+    }
+
+    /// An f64 array, read (after the solver's counter was acquired).
+    pub fn f64s(&self, which: Array) -> &[f64] {
+        assert!(which != Array::PointCells, "PointCells holds i32");
+        let (off, n) = self.range(which);
+        // SAFETY: the offset is 64-aligned inside the map and n entries fit (layout()).
+        unsafe { std::slice::from_raw_parts(self.map.as_ptr().add(off) as *const f64, n) }
+    }
+
+    /// An f64 array to write (before our counter is published).
+    pub fn f64s_mut(&mut self, which: Array) -> &mut [f64] {
+        assert!(which != Array::PointCells, "PointCells holds i32");
+        let (off, n) = self.range(which);
+        // SAFETY: as f64s; &mut self gives exclusive access on our side.
+        unsafe { std::slice::from_raw_parts_mut(self.map.as_mut_ptr().add(off) as *mut f64, n) }
+    }
+
+    /// The cell of each located point (-1: outside the mesh).
+    pub fn point_cells(&self) -> &[i32] {
+        let (off, n) = self.range(Array::PointCells);
+        // SAFETY: as f64s, i32 entries.
+        unsafe { std::slice::from_raw_parts(self.map.as_ptr().add(off) as *const i32, n) }
+    }
+}
+
+impl Drop for Segment {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn arrays_are_aligned_disjoint_and_inside() {
+        let (offsets, bytes) = layout(1201, 17);
+        for w in 0..N_ARRAYS {
+            let (n, b) = array_shape(w, 1201, 17);
+            assert_eq!(offsets[w as usize] % ALIGN, 0);
+            assert!(offsets[w as usize] + n * b <= bytes);
+            if w + 1 < N_ARRAYS {
+                assert!(offsets[w as usize] + n * b <= offsets[w as usize + 1]);
+            }
+        }
+        assert!(OFF_MESSAGE + MESSAGE_BYTES <= HEADER_BYTES);
+        assert!(OFF_OFFSETS + 8 * N_ARRAYS <= OFF_MESSAGE);
+    }
+
+    #[test]
+    fn create_fills_header_and_drop_removes() {
+        let dir = tempfile::tempdir().unwrap();
+        let seg = Segment::create(dir.path(), 10, 3).unwrap();
+        let path = seg.path().to_path_buf();
+        use std::os::unix::fs::PermissionsExt;
+        let mode = std::fs::metadata(&path).unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode, 0o600);
+        assert_eq!(seg.header_u64(OFF_MAGIC), MAGIC);
+        assert_eq!(seg.header_u64(OFF_N_CELLS), 10);
+        assert_eq!(seg.header_u64(OFF_HOST_PID), std::process::id() as u64);
+        assert_eq!(seg.f64s(Array::Velocity).len(), 30);
+        assert_eq!(seg.point_cells().len(), 3);
+        drop(seg);
+        assert!(!path.exists());
+    }
+
+    #[test]
+    fn stale_segment_of_a_dead_pid_is_removed_and_a_live_one_kept() {
+        let dir = tempfile::tempdir().unwrap();
+        // A pid above the kernel's pid_max (4194304 at most) is never alive.
+        let dead = dir.path().join(format!("{NAME_PREFIX}4999999-1-0.shm"));
+        std::fs::write(&dead, b"stale").unwrap();
+        let live = dir
+            .path()
+            .join(format!("{NAME_PREFIX}{}-1-0.shm", std::process::id()));
+        std::fs::write(&live, b"ours").unwrap();
+        let seg = Segment::create(dir.path(), 4, 0).unwrap();
+        assert!(!dead.exists());
+        assert!(live.exists());
+        assert_ne!(seg.path(), live.as_path());
+    }
+
+    #[test]
+    fn wait_times_out_and_reports_a_gone_peer() {
+        let dir = tempfile::tempdir().unwrap();
+        let seg = Segment::create(dir.path(), 4, 0).unwrap();
+        let t = Duration::from_millis(30);
+        assert_eq!(seg.wait_solver(1, t, || Ok(())), Err(WaitError::Timeout(t)));
+        assert_eq!(
+            seg.wait_solver(1, Duration::from_secs(5), || Err("gone".into())),
+            Err(WaitError::PeerGone("gone".into()))
+        );
+    }
+}
