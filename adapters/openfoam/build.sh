@@ -93,10 +93,17 @@ if [ ! -f "$src/.wmake-built" ]; then
     touch "$src/.wmake-built"
 fi
 
-# The solver and the exchange test program; their objects go under build/ (wmake's
-# Make/linux64GccDPInt32Opt next to the sources is redirected by a link).
-for app in fluidizeFoam shmEcho; do
-    [ -d "$here/$app" ] || continue
+# The exchange test program: plain C++, no OpenFOAM.
+if [ ! -x "$build/bin/shmEcho" ] || [ "$here/shmEcho/shmEcho.C" -nt "$build/bin/shmEcho" ] \
+    || [ "$here/fluidizeShm.H" -nt "$build/bin/shmEcho" ] \
+    || [ "$here/fluidizeShmPosix.H" -nt "$build/bin/shmEcho" ]; then
+    say "g++ shmEcho"
+    g++ -O2 -std=c++14 -Wall -I"$here" -o "$build/bin/shmEcho" "$here/shmEcho/shmEcho.C"
+fi
+
+# The solver; its objects go under build/ (wmake's Make/linux64Gcc next to the sources
+# is a link there).
+for app in fluidizeFoam; do
     objdir="$build/obj/$app"
     mkdir -p "$objdir"
     ln -sfn "$objdir" "$here/$app/Make/$WM_OPTIONS"
