@@ -43,7 +43,8 @@ enum Command {
         /// Particle side: `native` or `liggghts` (LIGGGHTS 3.8 in-process).
         #[arg(long, default_value = "native")]
         particles: String,
-        /// Fluid side (scenes with a [fluid]): only `native` exists so far.
+        /// Fluid side (scenes with a [fluid]): `native` or `openfoam` (our solver in
+        /// adapters/openfoam, built by adapters/openfoam/build.sh).
         #[arg(long, default_value = "native")]
         fluid: String,
     },
@@ -170,12 +171,10 @@ pub fn main() -> i32 {
             particles,
             fluid,
         } => {
-            if fluid != "native" {
-                eprintln!(
-                    "error: --fluid `{fluid}`: only `native` is available in this version (openfoam comes with the OpenFOAM back end)"
-                );
-                return 2;
-            }
+            let fluid = match fluid_backend(&fluid) {
+                Ok(f) => f,
+                Err(code) => return code,
+            };
             let (scene, plan) = match load_scene_plan(&case, &set) {
                 Ok(p) => p,
                 Err(code) => return code,
@@ -191,6 +190,7 @@ pub fn main() -> i32 {
                 restart,
                 stop_after_steps: stop_after,
                 particles,
+                fluid,
             };
             match engine::run(&plan, &opts) {
                 Ok(summary) => {
@@ -291,6 +291,19 @@ pub fn particle_backend(name: &str, scene: scene::Scene) -> Result<ParticleBacke
         }
         other => {
             eprintln!("error: --particles `{other}`: valid particle sides are native, liggghts");
+            Err(2)
+        }
+    }
+}
+
+/// The fluid side named by `--fluid`; prints the error and returns exit code 2 for a name
+/// that is not one.
+pub fn fluid_backend(name: &str) -> Result<engine::FluidBackend, i32> {
+    match name {
+        "native" => Ok(engine::FluidBackend::Native),
+        "openfoam" => Ok(engine::FluidBackend::OpenFoam),
+        other => {
+            eprintln!("error: --fluid `{other}`: valid fluid sides are native, openfoam");
             Err(2)
         }
     }

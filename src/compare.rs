@@ -119,12 +119,12 @@ pub fn main(
             return 2;
         }
     };
-    if let Some(f) = fluid.iter().find(|f| f.as_str() != "native") {
-        eprintln!(
-            "error: compare {}: --fluid `{f}`: only `native` is available in this version (openfoam comes with the OpenFOAM back end)",
-            case.display()
-        );
-        return 2;
+    let mut fluid_backends = [crate::engine::FluidBackend::Native; 2];
+    for (b, f) in fluid_backends.iter_mut().zip(&fluid) {
+        match crate::cli::fluid_backend(f) {
+            Ok(x) => *b = x,
+            Err(code) => return code,
+        }
     }
     let (scene, plan) = match load_scene_plan(case, set) {
         Ok(p) => p,
@@ -153,6 +153,7 @@ pub fn main(
             out_dir: out_dir.clone(),
             quiet,
             particles: backend,
+            fluid: fluid_backends[i],
             ..Default::default()
         };
         match engine::run(&plan, &opts) {

@@ -38,6 +38,28 @@ pub struct RunOptions {
     pub stop_after_steps: Option<u64>,
     /// Which particle side runs the scene.
     pub particles: ParticleBackend,
+    /// Which fluid side runs the scene (scenes with a fluid).
+    pub fluid: FluidBackend,
+}
+
+/// The fluid side of a run.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum FluidBackend {
+    /// The native volume-averaged solver.
+    #[default]
+    Native,
+    /// Our OpenFOAM solver fluidizeFoam (adapters/openfoam), its case in `OUT/openfoam/`.
+    OpenFoam,
+}
+
+impl FluidBackend {
+    /// The name of `--fluid` and of summary.json's `backends.fluid`.
+    pub fn name(self) -> &'static str {
+        match self {
+            FluidBackend::Native => "native",
+            FluidBackend::OpenFoam => "openfoam",
+        }
+    }
 }
 
 /// The particle side of a run.
@@ -496,7 +518,28 @@ fn run_coupled(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
         source: Box::new(source),
         out_dir: out.clone(),
     };
-    let mut fluid = NativeFluid::new(fplan.config.clone()).map_err(fluid_err)?;
+    let mut fluid: Box<dyn FluidSide> = match opts.fluid {
+        FluidBackend::Native => {
+            Box::new(NativeFluid::new(fplan.config.clone()).map_err(fluid_err)?)
+        }
+        FluidBackend::OpenFoam => Box::new(
+            crate::backends::openfoam::OpenFoamFluid::start(
+                &fplan.config,
+                fplan.dt,
+                fplan.steps,
+                &crate::backends::openfoam::OpenFoamOptions {
+                    run_dir: out.clone(),
+                    segment_dir: None,
+                },
+            )
+            .map_err(|e| {
+                fluid_err(FluidError::External {
+                    side: "openfoam",
+                    message: e.to_string(),
+                })
+            })?,
+        ),
+    };
     let grid = fluid.grid().clone();
     let has_particles = !plan.initial.is_empty();
     let mut dem = if has_particles {
@@ -549,7 +592,7 @@ fn run_coupled(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
     for step in 0..total {
         let result = match (&mut coupler, &dem) {
             (Some(c), Some(d)) => c
-                .step(&mut fluid, d.side().state(), fplan.dt, plan.frozen)
+                .step(fluid.as_mut(), d.side().state(), fplan.dt, plan.frozen)
                 .map(|(load, r)| (Some(load), r)),
             _ => fluid.advance(fplan.dt, &empty.view()).map(|r| (None, r)),
         };
@@ -575,7 +618,7 @@ fn run_coupled(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
                 break;
             }
         }
-        let dp = pressure_drop(&fluid, density, plan.gravity);
+        let dp = pressure_drop(fluid.as_ref(), density, plan.gravity);
         if step >= average_from {
             dp_sum += dp;
             dp_count += 1;
@@ -675,7 +718,7 @@ fn run_coupled(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
     // Metrics measured on the fluid.
     let mut coupled = BTreeMap::new();
     let dp_mean = if plan.frozen || dp_count == 0 {
-        pressure_drop(&fluid, density, plan.gravity)
+        pressure_drop(fluid.as_ref(), density, plan.gravity)
     } else {
         dp_sum / dp_count as f64
     };
@@ -790,7 +833,7 @@ fn run_coupled(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
     let summary = Summary {
         case: plan.name.clone(),
         backends: Backends {
-            fluid: "native".into(),
+            fluid: opts.fluid.name().into(),
             particles: if let Some(d) = &dem {
                 d.name().into()
             } else {

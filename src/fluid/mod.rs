@@ -129,6 +129,9 @@ pub enum FluidError {
         value: f64,
         expected: &'static str,
     },
+    /// An external fluid side (OpenFOAM) failed: its own message (process, log tail).
+    #[error("{side} fluid side: {message}")]
+    External { side: &'static str, message: String },
     #[error("fluid time step {dt:e} s: expected a positive, finite number")]
     InvalidTimeStep { dt: f64 },
     #[error(
@@ -185,4 +188,7 @@ pub trait FluidSide {
     fn time(&self) -> f64;
     /// Seconds spent per stage so far, by stage name.
     fn timing(&self) -> Vec<(&'static str, f64)>;
+    /// Fluid volume flowing out through the box face `side` (0: min, 1: max) of `axis`,
+    /// m^3/s (negative for inflow; 0 on a periodic axis).
+    fn boundary_flow_rate(&self, axis: usize, side: usize) -> f64;
 }

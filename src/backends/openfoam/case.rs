@@ -85,7 +85,10 @@ pub fn write_case(
     check_supported(config)?;
     let kinds = face_kinds(config);
     let files: Vec<(String, String)> = vec![
-        ("system/blockMeshDict".into(), block_mesh_dict(config, &kinds)),
+        (
+            "system/blockMeshDict".into(),
+            block_mesh_dict(config, &kinds),
+        ),
         ("system/controlDict".into(), control_dict(dt, steps)),
         ("system/fvSchemes".into(), fv_schemes()),
         ("system/fvSolution".into(), fv_solution(config)),
@@ -95,10 +98,34 @@ pub fn write_case(
         ),
         ("0/U".into(), velocity_field(config, &kinds)),
         ("0/p".into(), pressure_field(config, &kinds)),
-        ("0/eps".into(), passive_field("eps", "volScalarField", "[0 0 0 0 0 0 0]", "1", &kinds)),
-        ("0/ksl".into(), passive_field("ksl", "volScalarField", "[0 0 -1 0 0 0 0]", "0", &kinds)),
-        ("0/Us".into(), passive_field("Us", "volVectorField", "[0 1 -1 0 0 0 0]", "(0 0 0)", &kinds)),
-        ("0/source".into(), passive_field("source", "volVectorField", "[0 1 -2 0 0 0 0]", "(0 0 0)", &kinds)),
+        (
+            "0/eps".into(),
+            passive_field("eps", "volScalarField", "[0 0 0 0 0 0 0]", "1", &kinds),
+        ),
+        (
+            "0/ksl".into(),
+            passive_field("ksl", "volScalarField", "[0 0 -1 0 0 0 0]", "0", &kinds),
+        ),
+        (
+            "0/Us".into(),
+            passive_field(
+                "Us",
+                "volVectorField",
+                "[0 1 -1 0 0 0 0]",
+                "(0 0 0)",
+                &kinds,
+            ),
+        ),
+        (
+            "0/source".into(),
+            passive_field(
+                "source",
+                "volVectorField",
+                "[0 1 -2 0 0 0 0]",
+                "(0 0 0)",
+                &kinds,
+            ),
+        ),
     ];
     for (name, text) in files {
         let path = dir.join(&name);
@@ -131,7 +158,12 @@ fn block_mesh_dict(config: &NativeFluidConfig, kinds: &[FaceKind; 6]) -> String 
     let mut s = header("dictionary", "system", "blockMeshDict");
     s.push_str("scale 1;\n\nvertices\n(\n");
     for k in 0..2 {
-        for (x, y) in [(lo[0], lo[1]), (hi[0], lo[1]), (hi[0], hi[1]), (lo[0], hi[1])] {
+        for (x, y) in [
+            (lo[0], lo[1]),
+            (hi[0], lo[1]),
+            (hi[0], hi[1]),
+            (lo[0], hi[1]),
+        ] {
             let z = if k == 0 { lo[2] } else { hi[2] };
             let _ = writeln!(s, "    {}", vector([x, y, z]));
         }

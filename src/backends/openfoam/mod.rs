@@ -7,7 +7,7 @@ pub mod case;
 pub mod fluid;
 pub mod shm;
 
-
+pub use fluid::{OpenFoamFluid, OpenFoamOptions};
 
 use std::path::{Path, PathBuf};
 

@@ -270,7 +270,9 @@ impl Segment {
         }
         seg.atomic32(OFF_STATUS)
             .store(STATUS_RUNNING, Ordering::Release);
-        seg.map.flush().map_err(|e| OpenFoamError::io(&seg.path, e))?;
+        seg.map
+            .flush()
+            .map_err(|e| OpenFoamError::io(&seg.path, e))?;
         Ok(seg)
     }
 

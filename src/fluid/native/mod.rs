@@ -1048,6 +1048,9 @@ impl FluidSide for NativeFluid {
     fn time(&self) -> f64 {
         self.time
     }
+    fn boundary_flow_rate(&self, axis: usize, side: usize) -> f64 {
+        NativeFluid::boundary_flow_rate(self, axis, side)
+    }
     fn timing(&self) -> Vec<(&'static str, f64)> {
         STAGES.iter().copied().zip(self.seconds).collect()
     }
