@@ -231,7 +231,12 @@ int main(int argc, char* argv[])
             if (p.needReference())
             {
                 // Closed domain: remove the mean (the net volume pushed in).
-                rhs -= gSum((rhs*mesh.V())()) / gSum(mesh.V());
+                rhs -= dimensionedScalar
+                (
+                    "mean", rhs.dimensions(),
+                    gSum((rhs.primitiveField()*mesh.V().field())())
+                   /gSum(mesh.V().field())
+                );
             }
             fvScalarMatrix pEqn(fvm::laplacian(D, p) == rhs);
             pEqn.setReference(pRefCell, pRefValue);

@@ -130,6 +130,7 @@ impl SolverProcess {
             .arg("-shm")
             .arg(segment.path())
             .current_dir(dir)
+            .env("PWD", dir)
             .stdout(out)
             .stderr(err)
             .stdin(Stdio::null());
