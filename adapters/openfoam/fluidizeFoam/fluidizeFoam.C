@@ -219,7 +219,10 @@ int main(int argc, char* argv[])
         {
             const volScalarField rAU(1.0/UEqn.A());
             volVectorField HbyA(constrainHbyA(rAU*UEqn.H(), U, p));
-            const surfaceScalarField D("D", fvc::interpolate(eps*c*rAU));
+            const surfaceScalarField D
+            (
+                "D", fvc::interpolate(eps*c*rAU, "interpolate(D)")
+            );
             surfaceScalarField phiHbyA
             (
                 "phiHbyA",
