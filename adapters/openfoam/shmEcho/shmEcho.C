@@ -8,7 +8,8 @@
     point cell = floor(x) of each point (-1 for x < 0)
     patch flow f = x component of inlet velocity f
     stats = (step, time, dt, n_points_used, 0...)
-  Usage: shmEcho PATH [--crash-after N] (abort() at step N: a crashed solver)
+  Usage: shmEcho [--crash-after N] -shm PATH  (the solver's own -shm option;
+         --crash-after N: abort() at step N, a crashed solver)
   Copyright (C) the fluidize authors. GPL-3.0-or-later.
 \*---------------------------------------------------------------------------*/
 
@@ -21,19 +22,27 @@ using namespace fluidizeShm;
 
 int main(int argc, char* argv[])
 {
-    if (argc < 2)
-    {
-        std::cerr << "usage: shmEcho PATH [--crash-after N]\n";
-        return 2;
-    }
     long crashAfter = -1;
-    if (argc == 4 && std::string(argv[2]) == "--crash-after")
+    std::string path;
+    for (int i = 1; i + 1 < argc; i += 2)
     {
-        crashAfter = std::atol(argv[3]);
+        const std::string opt(argv[i]);
+        if (opt == "--crash-after") crashAfter = std::atol(argv[i + 1]);
+        else if (opt == "-shm") path = argv[i + 1];
+        else
+        {
+            std::cerr << "shmEcho: unknown option " << opt << "\n";
+            return 2;
+        }
+    }
+    if (path.empty())
+    {
+        std::cerr << "usage: shmEcho [--crash-after N] -shm PATH\n";
+        return 2;
     }
     try
     {
-        Segment s = mapSegment(argv[1]);
+        Segment s = mapSegment(path);
         checkLayout(s);
         const std::uint64_t nc = s.at<std::uint64_t>(OFF_N_CELLS);
         s.at<std::uint64_t>(OFF_SOLVER_PID) = std::uint64_t(::getpid());

@@ -280,6 +280,22 @@ impl Segment {
         &self.path
     }
 
+    /// Overwrites the layout version in the header: only for tests that check a solver
+    /// refuses a version it does not speak.
+    pub fn set_layout_version(&mut self, version: u32) {
+        self.put_u32(OFF_LAYOUT_VERSION, version);
+    }
+
+    /// Writes the points to locate (up to the capacity) and their count.
+    pub fn set_points(&mut self, points: &[[f64; 3]]) {
+        let n = points.len().min(self.points);
+        let dst = self.f64s_mut(Array::Points);
+        for (d, p) in dst.chunks_exact_mut(3).zip(&points[..n]) {
+            d.copy_from_slice(p);
+        }
+        self.set_points_used(n);
+    }
+
     pub fn cells(&self) -> usize {
         self.cells
     }
