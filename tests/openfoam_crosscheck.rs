@@ -1,0 +1,426 @@
+//! Cross-checks of the native fluid against OpenFOAM (our solver fluidizeFoam from
+//! adapters/openfoam, `--fluid openfoam`) on the same scenes, plus the case export and the
+//! fault paths:
+//!
+//! - `fluidize export openfoam`: stock blockMesh and checkMesh accept the case, and
+//!   fluidizeFoam runs it alone;
+//! - fluid only, the laminar channel (cases/channel.toml): velocity profiles within 1 %;
+//! - the Ergun bed: pressure drop within 3 % of the native fluid's;
+//! - the settling sphere: terminal velocity within 2 % of the native fluid's, and the same
+//!   with LIGGGHTS as the particle side (`--fluid openfoam --particles liggghts`);
+//! - the solver killed mid-run: reported within seconds with its log, segment removed;
+//!   the adapter missing: the error says how to build it.
+//!
+//! Without OpenFOAM or the built adapter each test is skipped with a note, except when
+//! FLUIDIZE_REQUIRE_EXTERNAL is set (CI installs OpenFOAM, builds the adapter, sets it):
+//! then a missing piece fails the test.
+
+use fluidize::backends::liggghts::find_liggghts;
+use fluidize::backends::liggghts::library::library_available;
+use fluidize::backends::openfoam::fluid::{find_program, find_utility, run_utility};
+use fluidize::backends::openfoam::{OpenFoamFluid, OpenFoamOptions};
+use fluidize::engine::{self, FluidBackend, ParticleBackend, RunOptions};
+use fluidize::fluid::native::NativeFluid;
+use fluidize::fluid::{EmptyExchange, FluidSide};
+use fluidize::output::summary::Summary;
+use fluidize::plan::Plan;
+use fluidize::scene::{self, Scene};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+fn openfoam_available(test: &str) -> bool {
+    let missing = match (
+        find_utility("blockMesh"),
+        find_utility("checkMesh"),
+        find_program("fluidizeFoam"),
+    ) {
+        (Ok(_), Ok(_), Ok(_)) => return true,
+        (Err(e), _, _) | (_, Err(e), _) | (_, _, Err(e)) => e.to_string(),
+    };
+    if std::env::var_os("FLUIDIZE_REQUIRE_EXTERNAL").is_some() {
+        panic!("{test}: FLUIDIZE_REQUIRE_EXTERNAL is set but {missing}");
+    }
+    eprintln!("OpenFOAM or the adapter missing: skipping {test} ({missing})");
+    false
+}
+
+fn case(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("cases")
+        .join(format!("{name}.toml"))
+}
+
+fn load(name: &str, overrides: &[&str]) -> Scene {
+    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    scene::load(&case(name), &overrides).unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+fn run(scene: &Scene, fluid: FluidBackend, particles: ParticleBackend, out: &Path) -> Summary {
+    let plan = Plan::new(scene).expect("plan");
+    let opts = RunOptions {
+        out_dir: out.to_path_buf(),
+        quiet: true,
+        particles,
+        fluid,
+        ..Default::default()
+    };
+    engine::run(&plan, &opts).unwrap_or_else(|e| panic!("{}: {e}", out.display()))
+}
+
+fn metric(s: &Summary, name: &str) -> f64 {
+    *s.metrics
+        .get(name)
+        .unwrap_or_else(|| panic!("no metric {name}"))
+}
+
+fn fluidize() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_fluidize"))
+}
+
+#[test]
+fn exported_case_passes_blockmesh_and_checkmesh_and_runs() {
+    if !openfoam_available("exported_case_passes_blockmesh_and_checkmesh_and_runs") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    // The Ergun bed's box: cyclic x and y, inlet and outlet in z; the channel: an empty
+    // z (one periodic cell), inlet, outlet and walls.
+    for (name, set) in [
+        ("ergun", "scene.duration=0.001"),
+        ("channel", "scene.duration=0.01"),
+    ] {
+        let d = dir.path().join(name);
+        let out = fluidize()
+            .args(["export", "openfoam"])
+            .arg(case(name))
+            .arg(&d)
+            .args(["--set", set])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        run_utility("blockMesh", &d, &[]).unwrap_or_else(|e| panic!("{name}: {e}"));
+        run_utility("checkMesh", &d, &[]).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let log = std::fs::read_to_string(d.join("log.checkMesh")).unwrap();
+        assert!(log.contains("Mesh OK."), "{name}: checkMesh:\n{log}");
+        let plan = Plan::new(&load(name, &[set])).unwrap();
+        let cells = plan.fluid.as_ref().unwrap().config.grid.len();
+        assert!(
+            log.contains(&format!("cells:            {cells}")),
+            "{name}: expected {cells} cells:\n{log}"
+        );
+        let solver = find_program("fluidizeFoam").unwrap();
+        let mut cmd = Command::new(solver);
+        cmd.arg("-case")
+            .arg(&d)
+            .env("WM_PROJECT_DIR", "/usr/share/openfoam");
+        let out = cmd.output().unwrap();
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(out.status.success(), "{name}: fluidizeFoam alone:\n{text}");
+        assert!(
+            text.contains("Running alone") && text.trim_end().ends_with("End"),
+            "{text}"
+        );
+    }
+}
+
+#[test]
+fn channel_profiles_native_and_openfoam_agree_within_one_percent() {
+    if !openfoam_available("channel_profiles_native_and_openfoam_agree") {
+        return;
+    }
+    // 2 s is two viscous times h^2/nu: the slowest start-up mode has decayed to
+    // exp(-2 pi^2) = 3e-9 of itself, so both solvers hold their steady solution.
+    let scene = load("channel", &["scene.duration=2.0"]);
+    let plan = Plan::new(&scene).unwrap();
+    let f = plan.fluid.as_ref().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let mut native = NativeFluid::new(f.config.clone()).unwrap();
+    let opts = OpenFoamOptions {
+        run_dir: dir.path().to_path_buf(),
+        segment_dir: None,
+    };
+    let mut of = OpenFoamFluid::start(&f.config, f.dt, f.steps, &opts).unwrap();
+    let empty = EmptyExchange::new(f.config.grid.len());
+    for _ in 0..f.steps {
+        native.advance(f.dt, &empty.view()).unwrap();
+        of.advance(f.dt, &empty.view()).unwrap();
+    }
+    // Profiles across the channel at three stations past the entrance length (0.84 h at
+    // Re = 10; h = 10 mm): u_x of every cell, relative to the native centre-line speed.
+    // Both schemes are second order across the channel with the same (dy/h)^2 = 0.25 %
+    // error against Poiseuille, so 1 % bounds what the two discretisations may differ by.
+    let g = &f.config.grid;
+    let [nx, ny, _] = g.cells;
+    let u_n = native.velocity();
+    let u_o = of.velocity();
+    let u_max = (0..ny)
+        .map(|j| u_n[g.index(nx - 1, j, 0)][0])
+        .fold(0.0, f64::max);
+    let mut worst = 0.0f64;
+    for i in [nx / 4, nx / 2, nx - 1] {
+        for j in 0..ny {
+            let c = g.index(i, j, 0);
+            worst = worst.max((u_o[c][0] - u_n[c][0]).abs() / u_max);
+        }
+    }
+    eprintln!(
+        "channel: worst profile difference {:.4} % of u_max",
+        100.0 * worst
+    );
+    assert!(
+        worst < 0.01,
+        "profiles differ by {:.3} % of u_max",
+        100.0 * worst
+    );
+    // The volume flow through the outlet is the inflow in both.
+    let q_n = native.boundary_flow_rate(0, 1);
+    let q_o = of.boundary_flow_rate(0, 1);
+    assert!(
+        (q_o - q_n).abs() < 1e-6 * q_n.abs(),
+        "outflow {q_o} against {q_n}"
+    );
+    let status = of.stop().unwrap();
+    assert!(status.success(), "fluidizeFoam stopped with {status}");
+}
+
+#[test]
+fn ergun_pressure_drop_within_three_percent_of_native() {
+    if !openfoam_available("ergun_pressure_drop_within_three_percent_of_native") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    // The case's grid (15 cells over 30 mm, the bed's surface inside one cell layer) and
+    // twice as fine: the two solvers treat the face at the bed's surface differently (the
+    // staggered native grid averages K_sl onto the face, OpenFOAM's pressure equation
+    // interpolates eps^2 / a_P), a difference confined to that face, so it must halve when
+    // the cells halve. Measured: -2.5 % and -1.2 %.
+    let mut gaps = Vec::new();
+    for cells in ["fluid.cells=[5,5,15]", "fluid.cells=[5,5,30]"] {
+        let scene = load("ergun", &[cells]);
+        let n = run(
+            &scene,
+            FluidBackend::Native,
+            ParticleBackend::Native,
+            &dir.path().join("n"),
+        );
+        let o = run(
+            &scene,
+            FluidBackend::OpenFoam,
+            ParticleBackend::Native,
+            &dir.path().join("o"),
+        );
+        let (dn, d_o) = (metric(&n, "pressure_drop"), metric(&o, "pressure_drop"));
+        let gap = (d_o - dn).abs() / dn;
+        eprintln!(
+            "ergun {cells}: native {dn:.4} Pa, OpenFOAM {d_o:.4} Pa ({:+.3} %)",
+            100.0 * (d_o - dn) / dn
+        );
+        assert_eq!(o.backends.fluid, "openfoam");
+        assert!(
+            gap < 0.03,
+            "{cells}: pressure drop {d_o} Pa against native {dn} Pa"
+        );
+        gaps.push(gap);
+    }
+    assert!(
+        gaps[1] < 0.6 * gaps[0],
+        "the gap does not shrink with the cells: {gaps:?}"
+    );
+}
+
+#[test]
+fn settling_sphere_terminal_velocity_within_two_percent_of_native() {
+    if !openfoam_available("settling_sphere_terminal_velocity_within_two_percent") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    // 0.1 s is six particle response times (rho_p d^2 / (18 mu) = 0.017 s).
+    let scene = load("settling_sphere", &["scene.duration=0.1"]);
+    let n = run(
+        &scene,
+        FluidBackend::Native,
+        ParticleBackend::Native,
+        &dir.path().join("n"),
+    );
+    let o = run(
+        &scene,
+        FluidBackend::OpenFoam,
+        ParticleBackend::Native,
+        &dir.path().join("o"),
+    );
+    let (vn, vo) = (
+        metric(&n, "terminal_velocity"),
+        metric(&o, "terminal_velocity"),
+    );
+    eprintln!("settling: native {vn:.6} m/s, OpenFOAM {vo:.6} m/s");
+    assert!(vn > 0.13, "native terminal velocity {vn}");
+    assert!(
+        (vo - vn).abs() < 0.02 * vn,
+        "OpenFOAM {vo} m/s against native {vn} m/s"
+    );
+}
+
+#[test]
+fn openfoam_with_liggghts_settles_the_sphere_like_native() {
+    if !openfoam_available("openfoam_with_liggghts_settles_the_sphere") {
+        return;
+    }
+    let missing = match (find_liggghts(), library_available()) {
+        (Ok(_), Ok(())) => None,
+        (Err(e), _) => Some(e.to_string()),
+        (_, Err(e)) => Some(e.to_string()),
+    };
+    if let Some(e) = missing {
+        if std::env::var_os("FLUIDIZE_REQUIRE_EXTERNAL").is_some() {
+            panic!("FLUIDIZE_REQUIRE_EXTERNAL is set but {e}");
+        }
+        eprintln!("LIGGGHTS not installed: skipping openfoam_with_liggghts ({e})");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let scene = load("settling_sphere", &["scene.duration=0.1"]);
+    let n = run(
+        &scene,
+        FluidBackend::Native,
+        ParticleBackend::Native,
+        &dir.path().join("n"),
+    );
+    let o = run(
+        &scene,
+        FluidBackend::OpenFoam,
+        ParticleBackend::Liggghts(Box::new(scene.clone())),
+        &dir.path().join("ol"),
+    );
+    assert_eq!(o.backends.fluid, "openfoam");
+    assert_eq!(o.backends.particles, "liggghts");
+    let (vn, vo) = (
+        metric(&n, "terminal_velocity"),
+        metric(&o, "terminal_velocity"),
+    );
+    eprintln!("settling: native pair {vn:.6} m/s, OpenFOAM + LIGGGHTS {vo:.6} m/s");
+    assert!(
+        (vo - vn).abs() < 0.02 * vn,
+        "OpenFOAM + LIGGGHTS {vo} m/s against native {vn} m/s"
+    );
+}
+
+#[test]
+fn killed_solver_is_reported_within_seconds_and_the_segment_removed() {
+    if !openfoam_available("killed_solver_is_reported_within_seconds") {
+        return;
+    }
+    let scene = load("channel", &["scene.duration=0.1"]);
+    let plan = Plan::new(&scene).unwrap();
+    let f = plan.fluid.as_ref().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let seg_dir = dir.path().join("shm");
+    std::fs::create_dir_all(&seg_dir).unwrap();
+    let opts = OpenFoamOptions {
+        run_dir: dir.path().to_path_buf(),
+        segment_dir: Some(seg_dir.clone()),
+    };
+    let mut of = OpenFoamFluid::start(&f.config, f.dt, f.steps, &opts).unwrap();
+    let empty = EmptyExchange::new(f.config.grid.len());
+    of.advance(f.dt, &empty.view()).unwrap();
+    assert_eq!(std::fs::read_dir(&seg_dir).unwrap().count(), 1);
+    let killed = Command::new("kill")
+        .args(["-9", &of.pid().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let t = Instant::now();
+    let err = of
+        .advance(f.dt, &empty.view())
+        .err()
+        .expect("the kill is noticed");
+    assert!(
+        t.elapsed() < Duration::from_secs(5),
+        "noticed after {:?}",
+        t.elapsed()
+    );
+    let text = err.to_string();
+    assert!(
+        text.contains("SIGKILL") && text.contains("log.fluidizeFoam"),
+        "{text}"
+    );
+    // The log's tail is in the message: the solver had printed its steps.
+    assert!(text.contains("Solving for p"), "{text}");
+    drop(of);
+    assert_eq!(
+        std::fs::read_dir(&seg_dir).unwrap().count(),
+        0,
+        "segment left behind"
+    );
+}
+
+#[test]
+fn missing_adapter_says_how_to_build_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = fluidize()
+        .args(["run"])
+        .arg(case("channel"))
+        .args([
+            "--fluid",
+            "openfoam",
+            "--quiet",
+            "--set",
+            "scene.duration=0.01",
+            "--out",
+        ])
+        .arg(dir.path())
+        .env("FLUIDIZE_OPENFOAM_BIN", dir.path().join("nowhere"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("fluidizeFoam") && err.contains("bash adapters/openfoam/build.sh"),
+        "{err}"
+    );
+}
+
+#[test]
+fn unknown_fluid_side_is_bad_usage() {
+    let out = fluidize()
+        .args(["run"])
+        .arg(case("channel"))
+        .args(["--fluid", "fluent"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("valid fluid sides are native, openfoam"),
+        "{err}"
+    );
+}
+
+#[test]
+fn compare_runs_native_against_openfoam() {
+    if !openfoam_available("compare_runs_native_against_openfoam") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = fluidize()
+        .args(["compare"])
+        .arg(case("ergun"))
+        .args(["--fluid", "native,openfoam", "--quiet", "--out"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}{}",
+        text,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(text.contains("pressure_drop"), "{text}");
+    let json = std::fs::read_to_string(dir.path().join("compare.json")).unwrap();
+    assert!(json.contains("openfoam"), "{json}");
+}
