@@ -53,6 +53,22 @@ pub fn main(
     }
 }
 
+/// `fluidize bench --fluid-case CASE`: the fluid sides (see
+/// [`crate::backends::openfoam::bench`]); returns the exit code.
+pub fn fluid_main(case: &Path, set: &[String], out: Option<PathBuf>) -> i32 {
+    let out = out.unwrap_or_else(|| PathBuf::from("out").join("bench"));
+    match crate::backends::openfoam::bench::run(case, set, &out) {
+        Ok(report) => {
+            crate::backends::openfoam::bench::print_report(&report);
+            0
+        }
+        Err(message) => {
+            eprintln!("error: bench --fluid-case {}: {message}", case.display());
+            1
+        }
+    }
+}
+
 fn run(
     case: &Path,
     set: &[String],

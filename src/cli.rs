@@ -70,6 +70,16 @@ enum Command {
         /// Output directory (default out/bench).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Also benchmark the fluid sides on this coupled scene: native against OpenFOAM,
+        /// time per fluid step, and the exchange overhead per coupling step.
+        #[arg(long)]
+        fluid_case: Option<PathBuf>,
+        /// Overrides for the fluid scene (as --set).
+        #[arg(long = "fluid-set", value_name = "KEY=VALUE")]
+        fluid_set: Vec<String>,
+        /// Skip the DEM benchmark (with --fluid-case: the fluid sides only).
+        #[arg(long)]
+        no_dem: bool,
     },
     /// Accuracy against time: run the scene once per setting (the Cartesian product of the
     /// --vary lists, quiet, each into DIR/run_NNN), take each run's relative error in one
@@ -240,7 +250,20 @@ pub fn main() -> i32 {
             threads,
             liggghts,
             out,
-        } => crate::bench::main(&case, &set, &threads, &liggghts, out),
+            fluid_case,
+            fluid_set,
+            no_dem,
+        } => {
+            let code = if no_dem {
+                0
+            } else {
+                crate::bench::main(&case, &set, &threads, &liggghts, out.clone())
+            };
+            match (code, fluid_case) {
+                (0, Some(fc)) => crate::bench::fluid_main(&fc, &fluid_set, out),
+                (code, _) => code,
+            }
+        }
         Command::Study {
             case,
             vary,

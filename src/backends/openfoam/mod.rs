@@ -3,6 +3,7 @@
 //! that runs the solver as a child process ([`fluid`]). The solver and the layout document
 //! live in adapters/openfoam (built by adapters/openfoam/build.sh).
 
+pub mod bench;
 pub mod case;
 pub mod fluid;
 pub mod shm;
