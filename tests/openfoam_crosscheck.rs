@@ -336,8 +336,7 @@ fn killed_solver_is_reported_within_seconds_and_the_segment_removed() {
     let t = Instant::now();
     let err = of
         .advance(f.dt, &empty.view())
-        .err()
-        .expect("the kill is noticed");
+        .expect_err("the kill is noticed");
     assert!(
         t.elapsed() < Duration::from_secs(5),
         "noticed after {:?}",

@@ -189,7 +189,7 @@ fn a_solver_crash_mid_run_is_reported_within_seconds_with_its_log() {
     let path = p.segment().path().to_path_buf();
     p.step(0.1).unwrap();
     let t = Instant::now();
-    let err = p.step(0.2).err().expect("the crash");
+    let err = p.step(0.2).expect_err("the crash");
     assert!(
         t.elapsed() < Duration::from_secs(5),
         "noticed after {:?}",

@@ -73,6 +73,11 @@ pub const N_ARRAYS: u64 = 15;
 pub const N_FACES: u64 = 6;
 pub const N_STATS: u64 = 8;
 
+// The header's parts do not overlap and fit.
+const _: () = assert!(OFF_MESSAGE + MESSAGE_BYTES <= HEADER_BYTES);
+const _: () = assert!(OFF_OFFSETS + 8 * N_ARRAYS <= OFF_MESSAGE);
+const _: () = assert!(OFF_N_POINTS_USED + 8 <= OFF_OFFSETS);
+
 /// Every constant of fluidizeShm.H, by its name there (for the test that parses it).
 pub const LAYOUT_CONSTANTS: &[(&str, u64)] = &[
     ("MAGIC", MAGIC),
@@ -463,8 +468,6 @@ mod tests {
                 assert!(offsets[w as usize] + n * b <= offsets[w as usize + 1]);
             }
         }
-        assert!(OFF_MESSAGE + MESSAGE_BYTES <= HEADER_BYTES);
-        assert!(OFF_OFFSETS + 8 * N_ARRAYS <= OFF_MESSAGE);
     }
 
     #[test]
