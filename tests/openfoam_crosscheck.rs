@@ -197,40 +197,47 @@ fn ergun_pressure_drop_within_three_percent_of_native() {
     // The case's grid (15 cells over 30 mm, the bed's surface inside one cell layer) and
     // twice as fine: the two solvers treat the face at the bed's surface differently (the
     // staggered native grid averages K_sl onto the face, OpenFOAM's pressure equation
-    // interpolates eps^2 / a_P), a difference confined to that face, so it must halve when
-    // the cells halve. Measured: -2.5 % and -1.2 %.
-    let mut gaps = Vec::new();
-    for cells in ["fluid.cells=[5,5,15]", "fluid.cells=[5,5,30]"] {
-        let scene = load("ergun", &[cells]);
-        let n = run(
-            &scene,
-            FluidBackend::Native,
-            ParticleBackend::Native,
-            &dir.path().join("n"),
-        );
-        let o = run(
-            &scene,
-            FluidBackend::OpenFoam,
-            ParticleBackend::Native,
-            &dir.path().join("o"),
-        );
-        let (dn, d_o) = (metric(&n, "pressure_drop"), metric(&o, "pressure_drop"));
-        let gap = (d_o - dn).abs() / dn;
-        eprintln!(
-            "ergun {cells}: native {dn:.4} Pa, OpenFOAM {d_o:.4} Pa ({:+.3} %)",
-            100.0 * (d_o - dn) / dn
-        );
-        assert_eq!(o.backends.fluid, "openfoam");
+    // interpolates eps^2 / a_P), a difference confined to that face, so it must shrink
+    // (about halve) when the cells halve. Measured, model A: -2.5 % and -1.2 %; model B:
+    // -4.0 % and -1.9 %, so model B is held to 3 % on the finer grid only.
+    for (model, bounds) in [("A", [0.03, 0.03]), ("B", [0.05, 0.03])] {
+        let mut gaps = Vec::new();
+        for (cells, bound) in ["fluid.cells=[5,5,15]", "fluid.cells=[5,5,30]"]
+            .into_iter()
+            .zip(bounds)
+        {
+            let formulation = format!("fluid.formulation=\"{model}\"");
+            let scene = load("ergun", &[cells, &formulation]);
+            let n = run(
+                &scene,
+                FluidBackend::Native,
+                ParticleBackend::Native,
+                &dir.path().join("n"),
+            );
+            let o = run(
+                &scene,
+                FluidBackend::OpenFoam,
+                ParticleBackend::Native,
+                &dir.path().join("o"),
+            );
+            let (dn, d_o) = (metric(&n, "pressure_drop"), metric(&o, "pressure_drop"));
+            let gap = (d_o - dn).abs() / dn;
+            eprintln!(
+                "ergun model {model} {cells}: native {dn:.4} Pa, OpenFOAM {d_o:.4} Pa ({:+.3} %)",
+                100.0 * (d_o - dn) / dn
+            );
+            assert_eq!(o.backends.fluid, "openfoam");
+            assert!(
+                gap < bound,
+                "model {model} {cells}: pressure drop {d_o} Pa against native {dn} Pa"
+            );
+            gaps.push(gap);
+        }
         assert!(
-            gap < 0.03,
-            "{cells}: pressure drop {d_o} Pa against native {dn} Pa"
+            gaps[1] < 0.6 * gaps[0],
+            "model {model}: the gap does not shrink with the cells: {gaps:?}"
         );
-        gaps.push(gap);
     }
-    assert!(
-        gaps[1] < 0.6 * gaps[0],
-        "the gap does not shrink with the cells: {gaps:?}"
-    );
 }
 
 #[test]
@@ -379,6 +386,36 @@ fn missing_adapter_says_how_to_build_it() {
     assert_eq!(out.status.code(), Some(1), "{err}");
     assert!(
         err.contains("fluidizeFoam") && err.contains("bash adapters/openfoam/build.sh"),
+        "{err}"
+    );
+}
+
+#[test]
+fn export_refuses_a_scene_without_fluid_and_solid_cells() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = fluidize()
+        .args(["export", "openfoam"])
+        .arg(case("restitution"))
+        .arg(dir.path().join("a"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("no [fluid] section"), "{err}");
+    let out = fluidize()
+        .args(["export", "openfoam"])
+        .arg(case("channel"))
+        .arg(dir.path().join("b"))
+        .args([
+            "--set",
+            "fluid.solid=[{ type = \"box\", min = [0.05, 0.0, 0.0], max = [0.06, 0.005, 0.001] }]",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("solid cells (fluid.solid) are not supported"),
         "{err}"
     );
 }

@@ -366,3 +366,56 @@ pub fn export_command(case: &Path, set: &[String], dir: &Path) -> i32 {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::Grid;
+
+    fn config(cells: [usize; 3], periodic: [bool; 3]) -> NativeFluidConfig {
+        let grid = Grid::new([0.0; 3], [1.0, 2.0, 3.0], cells, periodic);
+        NativeFluidConfig::new(grid, 2.0, 1e-3)
+    }
+
+    #[test]
+    fn faces_map_to_patches_cyclic_empty_inlet_outlet() {
+        let mut c = config([4, 3, 1], [true, false, true]);
+        c.boundaries[1] = [
+            Boundary::inlet([0.0, 0.5, 0.0]),
+            Boundary::PressureOutlet(3.0),
+        ];
+        let kinds = face_kinds(&c);
+        assert_eq!(kinds[0], FaceKind::Cyclic);
+        assert_eq!(kinds[2], FaceKind::Inlet([0.0, 0.5, 0.0]));
+        assert_eq!(kinds[3], FaceKind::Outlet(3.0));
+        // One periodic cell: empty, not a cell coupled to itself.
+        assert_eq!(kinds[4], FaceKind::Empty);
+        let bm = block_mesh_dict(&c, &kinds);
+        assert!(bm.contains("(4 3 1) simpleGrading"), "{bm}");
+        assert!(
+            bm.contains("x_min\n    {\n        type cyclic;\n        neighbourPatch x_max;"),
+            "{bm}"
+        );
+        let p = pressure_field(&c, &kinds);
+        // Kinematic outlet pressure: 3 Pa / 2 kg/m^3.
+        assert!(
+            p.contains("y_max { type fixedValue; value uniform 1.5e0; }"),
+            "{p}"
+        );
+        let t = transport_properties(&c);
+        assert!(t.contains("nu [0 2 -1 0 0 0 0] 5e-4;"), "{t}");
+    }
+
+    #[test]
+    fn solid_cells_are_refused() {
+        let mut c = config([2, 2, 2], [false; 3]);
+        c.solid = vec![false; 8];
+        assert!(check_supported(&c).is_ok());
+        c.solid[3] = true;
+        let e = check_supported(&c).unwrap_err().to_string();
+        assert!(
+            e.contains("solid cells (fluid.solid) are not supported"),
+            "{e}"
+        );
+    }
+}
