@@ -189,6 +189,14 @@ pub fn main() -> i32 {
                 Ok(p) => p,
                 Err(code) => return code,
             };
+            if fluid != engine::FluidBackend::Native && plan.fluid.is_none() {
+                eprintln!(
+                    "error: --fluid {}: {} has no [fluid] section, so there is no fluid to run",
+                    fluid.name(),
+                    case.display()
+                );
+                return 2;
+            }
             let particles = match particle_backend(&particles, scene) {
                 Ok(p) => p,
                 Err(code) => return code,
