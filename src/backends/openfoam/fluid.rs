@@ -286,11 +286,12 @@ impl OpenFoamFluid {
         write_case(config, dt, steps, &case_dir)?;
         run_utility("blockMesh", &case_dir, &[])?;
         let grid = config.grid.clone();
-        let seg_dir = opts
-            .segment_dir
-            .clone()
-            .unwrap_or_else(|| super::shm::default_dir(&opts.run_dir));
-        let segment = Segment::create(&seg_dir, grid.len(), 0)?;
+        let segment = match &opts.segment_dir {
+            Some(d) => Segment::create(d, grid.len(), 0)?,
+            // /dev/shm when it takes the file, else the run directory.
+            None => Segment::create(&super::shm::default_dir(&opts.run_dir), grid.len(), 0)
+                .or_else(|_| Segment::create(&opts.run_dir, grid.len(), 0))?,
+        };
         let args: Vec<OsString> = vec!["-case".into(), case_dir.clone().into_os_string()];
         let log = case_dir.join("log.fluidizeFoam");
         let process = SolverProcess::start(&solver, &args, &case_dir, &log, segment)?;
