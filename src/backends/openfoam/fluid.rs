@@ -194,7 +194,9 @@ impl SolverProcess {
     }
 
     fn wait(&mut self, want: u64, timeout: Duration, doing: &str) -> Result<(), OpenFoamError> {
-        let child = self.child.as_mut().expect("a running solver");
+        let Some(child) = self.child.as_mut() else {
+            return Err(self.failed(format!("{doing}: it was stopped before")));
+        };
         let result = self
             .segment
             .wait_solver(want, timeout, || match child.try_wait() {
