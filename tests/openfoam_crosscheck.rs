@@ -17,7 +17,7 @@
 
 use fluidize::backends::liggghts::find_liggghts;
 use fluidize::backends::liggghts::library::library_available;
-use fluidize::backends::openfoam::fluid::{find_program, find_utility, run_utility};
+use fluidize::backends::openfoam::fluid::{find_program, find_utility, openfoam_env, run_utility};
 use fluidize::backends::openfoam::{OpenFoamFluid, OpenFoamOptions};
 use fluidize::engine::{self, FluidBackend, ParticleBackend, RunOptions};
 use fluidize::fluid::native::NativeFluid;
@@ -115,9 +115,8 @@ fn exported_case_passes_blockmesh_and_checkmesh_and_runs() {
         );
         let solver = find_program("fluidizeFoam").unwrap();
         let mut cmd = Command::new(solver);
-        cmd.arg("-case")
-            .arg(&d)
-            .env("WM_PROJECT_DIR", "/usr/share/openfoam");
+        cmd.arg("-case").arg(&d);
+        openfoam_env(&mut cmd);
         let out = cmd.output().unwrap();
         let text = String::from_utf8_lossy(&out.stdout);
         assert!(out.status.success(), "{name}: fluidizeFoam alone:\n{text}");

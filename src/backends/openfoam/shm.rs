@@ -184,9 +184,12 @@ impl std::fmt::Debug for Segment {
     }
 }
 
-/// The folder segments go to by default: /dev/shm when there is one, else `fallback`.
+/// Linux's memory-backed file system, where segments go by default.
+pub const SHM_DIR: &str = "/dev/shm";
+
+/// The folder segments go to by default: [`SHM_DIR`] when there is one, else `fallback`.
 pub fn default_dir(fallback: &Path) -> PathBuf {
-    let shm = Path::new("/dev/shm");
+    let shm = Path::new(SHM_DIR);
     if shm.is_dir() {
         shm.to_path_buf()
     } else {
