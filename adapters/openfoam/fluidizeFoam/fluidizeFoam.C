@@ -304,8 +304,11 @@ int main(int argc, char* argv[])
         double* flow = s.array<double>(shm::ARRAY_PATCH_FLOW);
         for (int f = 0; f < 6; ++f)
         {
-            flow[f] = facePatch[f] < 0
-                ? 0.0 : gSum(phi.boundaryField()[facePatch[f]]);
+            // 0 on periodic (cyclic) and empty faces, as fluidize's native side.
+            const label pi = facePatch[f];
+            flow[f] =
+                (pi < 0 || polyPatch::constraintType(mesh.boundaryMesh()[pi].type()))
+              ? 0.0 : gSum(phi.boundaryField()[pi]);
         }
         const volScalarField cont
         (
