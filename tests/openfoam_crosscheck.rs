@@ -226,6 +226,15 @@ fn ergun_pressure_drop_within_three_percent_of_native() {
                 100.0 * (d_o - dn) / dn
             );
             assert_eq!(o.backends.fluid, "openfoam");
+            // The inflow through z_min is the inlet's (OpenFOAM's boundary flows).
+            let (un, uo) = (
+                metric(&n, "superficial_velocity"),
+                metric(&o, "superficial_velocity"),
+            );
+            assert!(
+                (uo - un).abs() < 1e-9 * un,
+                "superficial velocity {uo} against {un}"
+            );
             assert!(
                 gap < bound,
                 "model {model} {cells}: pressure drop {d_o} Pa against native {dn} Pa"
