@@ -40,7 +40,8 @@ enum Command {
         /// Stop after this many DEM steps (writing a checkpoint), e.g. to restart later.
         #[arg(long, value_name = "STEPS")]
         stop_after: Option<u64>,
-        /// Particle side: `native` or `liggghts` (LIGGGHTS 3.8 in-process).
+        /// Particle side: `native`, `liggghts` (LIGGGHTS 3.8 in-process) or `liggghts-files`
+        /// (the stock liggghts binary, coupled through files).
         #[arg(long, default_value = "native")]
         particles: String,
         /// Fluid side (scenes with a [fluid]): only `native` exists so far.
@@ -274,12 +275,9 @@ pub fn particle_backend(name: &str, scene: scene::Scene) -> Result<ParticleBacke
     match name {
         "native" => Ok(ParticleBackend::Native),
         "liggghts" => Ok(ParticleBackend::Liggghts(Box::new(scene))),
-        "liggghts-files" => {
-            eprintln!("error: --particles `liggghts-files`: the file-coupled LIGGGHTS side is not available in this version; use `liggghts` (in-process) or `native`");
-            Err(2)
-        }
+        "liggghts-files" => Ok(ParticleBackend::LiggghtsFiles(Box::new(scene))),
         other => {
-            eprintln!("error: --particles `{other}`: valid particle sides are native, liggghts");
+            eprintln!("error: --particles `{other}`: valid particle sides are native, liggghts, liggghts-files");
             Err(2)
         }
     }

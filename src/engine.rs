@@ -6,7 +6,7 @@
 mod coupler;
 pub use coupler::{Coupler, CouplingLosses, COUPLING_STAGES};
 
-use crate::backends::liggghts::{LibraryError, LiggghtsLibrary};
+use crate::backends::liggghts::{LibraryError, LiggghtsFiles, LiggghtsLibrary};
 use crate::fluid::native::NativeFluid;
 use crate::fluid::{EmptyExchange, FluidError, FluidSide};
 use crate::metrics::{kinetic_energy, Observer};
@@ -49,6 +49,9 @@ pub enum ParticleBackend {
     /// LIGGGHTS 3.8 in-process (`--particles liggghts`): its deck is written from the
     /// scene into `OUT/liggghts/`.
     Liggghts(Box<Scene>),
+    /// The stock LIGGGHTS 3.8 binary as a child process, through files
+    /// (`--particles liggghts-files`): deck and exchange files in `OUT/liggghts-files/`.
+    LiggghtsFiles(Box<Scene>),
 }
 
 impl ParticleBackend {
@@ -57,6 +60,7 @@ impl ParticleBackend {
         match self {
             ParticleBackend::Native => "native",
             ParticleBackend::Liggghts(_) => "liggghts",
+            ParticleBackend::LiggghtsFiles(_) => "liggghts-files",
         }
     }
 }
@@ -66,6 +70,7 @@ impl ParticleBackend {
 enum Dem {
     Native(Box<NativeDem>),
     Liggghts(Box<LiggghtsLibrary>),
+    LiggghtsFiles(Box<LiggghtsFiles>),
 }
 
 impl Dem {
@@ -83,24 +88,35 @@ impl Dem {
                         out_dir,
                     })
             }
+            ParticleBackend::LiggghtsFiles(scene) => {
+                LiggghtsFiles::new(scene, plan, &opts.out_dir.join("liggghts-files"))
+                    .map(|d| Dem::LiggghtsFiles(Box::new(d)))
+                    .map_err(|source| RunError::Liggghts {
+                        source: Box::new(LibraryError::Deck(source)),
+                        out_dir,
+                    })
+            }
         }
     }
     fn side(&self) -> &dyn ParticleSide {
         match self {
             Dem::Native(d) => d.as_ref(),
             Dem::Liggghts(d) => d.as_ref(),
+            Dem::LiggghtsFiles(d) => d.as_ref(),
         }
     }
     fn side_mut(&mut self) -> &mut dyn ParticleSide {
         match self {
             Dem::Native(d) => d.as_mut(),
             Dem::Liggghts(d) => d.as_mut(),
+            Dem::LiggghtsFiles(d) => d.as_mut(),
         }
     }
     fn name(&self) -> &'static str {
         match self {
             Dem::Native(_) => "native",
             Dem::Liggghts(_) => "liggghts",
+            Dem::LiggghtsFiles(_) => "liggghts-files",
         }
     }
 }
@@ -367,7 +383,20 @@ fn summarise(
         stage_calls,
         warnings,
         removed_particles: dem.removed(),
+        exchange: exchange_cost(dem),
     }
+}
+
+/// An external side's exchange cost for summary.json, and its line printed at the end of
+/// the run (whatever `--quiet` says: the user must see what the files cost).
+fn exchange_cost(dem: &dyn ParticleSide) -> BTreeMap<String, f64> {
+    if let Some(note) = dem.exchange_note() {
+        eprintln!("{note}");
+    }
+    dem.exchange_cost()
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect()
 }
 
 fn write_checkpoint(dem: &NativeDem, observer: &Observer, out: &Path) -> Result<(), RunError> {
@@ -809,6 +838,10 @@ fn run_coupled(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
         stage_calls,
         warnings,
         removed_particles: dem.as_ref().map(|d| d.side().removed()).unwrap_or(0),
+        exchange: dem
+            .as_ref()
+            .map(|d| exchange_cost(d.side()))
+            .unwrap_or_default(),
     };
     summary.write(&out.join(SUMMARY_FILE))?;
     if let Some(e) = failure {

@@ -59,6 +59,14 @@ pub struct Summary {
     /// Particles removed through open faces.
     #[serde(default)]
     pub removed_particles: u64,
+    /// What exchanging with an external side cost (`--particles liggghts-files`: count,
+    /// wait_total_s, wait_mean_s, io_total_s, io_mean_s, stalls_10s, ...); absent otherwise.
+    #[serde(
+        default,
+        skip_serializing_if = "BTreeMap::is_empty",
+        with = "finite_or_null_map"
+    )]
+    pub exchange: BTreeMap<String, f64>,
 }
 
 impl Summary {
@@ -148,6 +156,7 @@ mod tests {
             stage_calls: [("contact".to_string(), 50_000)].into(),
             warnings: vec!["clamped void fraction 3 times".into()],
             removed_particles: 2,
+            exchange: [("stalls_10s".to_string(), 1.0)].into(),
         }
     }
 

@@ -107,6 +107,10 @@ pub enum DemError {
     },
     #[error("checkpoint: {0}")]
     Checkpoint(String),
+    /// An external particle side failed (its process died, stopped answering, refused
+    /// the deck); the message names the command, the log and the code's own error.
+    #[error("--particles {side}: {message}")]
+    External { side: &'static str, message: String },
 }
 
 /// One particle side, driven by the engine (it never calls the engine).
@@ -129,4 +133,13 @@ pub trait ParticleSide {
     fn removed(&self) -> u64;
     /// Sets the fluid forces for the following steps (arrays by the current dense index).
     fn set_fluid_load(&mut self, load: FluidLoad);
+    /// What exchanging with an external side cost, for summary.json's `exchange` (empty
+    /// for a side in this process).
+    fn exchange_cost(&self) -> Vec<(&'static str, f64)> {
+        Vec::new()
+    }
+    /// One line on that cost for the end of the run.
+    fn exchange_note(&self) -> Option<String> {
+        None
+    }
 }

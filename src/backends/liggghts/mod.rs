@@ -1,11 +1,13 @@
 //! LIGGGHTS 3.8: writing a deck (input script and data file) from a scene and its initial
 //! particles ([`deck`]), and running the stock `liggghts` binary on it and reading its
 //! timing back from the log ([`run`]); [`bench_row`] does both for `fluidize bench`;
-//! LIGGGHTS in-process as the particle side ([`library`]).
+//! LIGGGHTS in-process as the particle side ([`library`]); the stock binary as the
+//! particle side through files ([`files`]).
 
 mod bench_glue;
 pub mod deck;
 pub mod export;
+pub mod files;
 pub mod library;
 pub mod run;
 
@@ -14,6 +16,7 @@ use std::path::PathBuf;
 pub use bench_glue::bench_row;
 pub use deck::{write_deck, DeckFiles, DATA_FILE, INPUT_FILE};
 pub use export::export_deck;
+pub use files::LiggghtsFiles;
 pub use library::{LibraryError, LiggghtsLibrary};
 pub use run::{
     find_liggghts, parse_log, run_liggghts, LiggghtsRun, StageTime, LOG_FILE, STDOUT_FILE,
