@@ -1,48 +1,45 @@
 //! LIGGGHTS 3.8 as the particle side through files (`--particles liggghts-files`): the
 //! stock `liggghts` binary as a child process on the deck of [`super::deck`], exchanging
 //! with fluidize through `fix couple/cfd couple_every N file DIR/` and
-//! `fix couple/cfd/force/implicit` (coupled scenes), or writing a full-precision dump that
-//! fluidize reads (scenes without a fluid, which send nothing back).
+//! `fix couple/cfd/force/implicit`, the same fixes and arrays as the in-process side.
 //!
 //! The file protocol of LIGGGHTS 3.8 (`cfd_datacoupling_file.cpp`), one file per property,
 //! the suffix being the token:
-//! - LIGGGHTS pushes `x`, `v`, `radius`, `omega` at the end of every step where
-//!   step % N == 0: it writes `DIR/name0` (6 significant digits: the particle count, then
-//!   one row per atom in local index order, no ids) and renames it to `DIR/name1`; after its
-//!   first exchange it first waits for `name0` to exist again, i.e. for the peer to have
-//!   consumed `name1` by renaming it back. We read `name1` and rename it to `name0`.
-//! - Then it pulls `dragforce`, `hdtorque`, `Ksl`, `uf`, `KslRotation`, `KslExtra`, `ex`: it
-//!   waits for `DIR/name0`, reads it and renames it to `name1` (consumed). We write each
-//!   answer to a temporary file and rename it to `name0` (never seen half written), at full
-//!   precision, `ex` first and `dragforce` last so that all are there once `dragforce0` is.
-//! - A file LIGGGHTS looks for and does not find costs a `sleep(10)`: 10 s of nothing.
+//! - at the end of every step where step % N == 0, LIGGGHTS pushes `x`, `v`, `radius`,
+//!   `omega`: it opens `DIR/name0` for writing (after its first exchange only once that
+//!   name exists again), writes the particle count and one row per atom in local index
+//!   order (no ids, 6 significant digits) and renames it to `DIR/name1`. The peer reads
+//!   `name1` and renames it back to `name0`;
+//! - then it pulls `dragforce`, `hdtorque`, `Ksl`, `uf`, `KslRotation`, `KslExtra`, `ex`:
+//!   it waits for `DIR/name0` to exist, reads it and renames it to `name1`; the peer
+//!   writes the next answer to `name0`;
+//! - a name it looks for and does not find costs a `sleep(10)`: ten seconds of nothing.
 //!
-//! How that stall is avoided: **the fluid forces lag by one coupling interval**. The answer
-//! LIGGGHTS reads at exchange k + 1 is on disk before it gets there: it is the load computed
-//! from the particles of exchange k, written while LIGGGHTS runs its N DEM steps (which also
-//! overlaps the fluid step with the DEM). The native and in-process sides apply the load
-//! of exchange k during the interval that follows it; here it applies one interval later
-//! (the first interval has the forces of the initial particles: the deck moves the coupling
-//! fix's creation off step 0 so that it exchanges at step 0, during setup). Whenever our
-//! answer is late anyway (the fluid step took longer than LIGGGHTS's N DEM steps),
-//! LIGGGHTS sleeps 10 s: such stalls are counted, and every run reports in summary.json
-//! (`exchange`) and on its last line what the exchanges cost.
+//! How that stall is avoided, with no lag in the forces: **every exchange name is a named
+//! pipe (FIFO)** that fluidize creates before LIGGGHTS starts and holds open for reading
+//! and writing. LIGGGHTS's `stat` always finds the name, its writes go into the pipe, and
+//! its reads block, without polling, until our answer is written: LIGGGHTS waits exactly
+//! as long as our fluid step takes, never 10 s. The tokens are kept as LIGGGHTS expects:
+//! each time it renames a pipe to `name1` we read (or write) it and rename it back to
+//! `name0`, always before LIGGGHTS can look for that name again (it cannot leave an
+//! exchange before we answered its pulls, and we answer only after restoring the names of
+//! its pushes; each pull's name is restored before we write the next pull's answer, and
+//! the last one before we read the next exchange). Our answers are written at full
+//! precision (shortest round-trip form); its particles come with its 6 digits.
 //!
-//! Without a fluid there is nothing to answer, and a lock-step exchange every few DEM steps
-//! (the restitution case observes every step) would stall whenever we are microseconds
-//! late. Such scenes run the deck unchanged with `dump custom` of every step the engine
-//! looks at, with ids and 17 significant digits, and the side reads the frames as they are
-//! flushed: the same trajectory as the in-process side, bit for bit.
+//! The forces of exchange k (computed from the particles of step kN) act during the N
+//! steps after it, as on the native and in-process sides: the deck creates the coupling
+//! fix at step 1 and resets the step to 0, so that LIGGGHTS exchanges at step 0 (during
+//! setup; it skips the step a couple/cfd fix is created on). Without a fluid the answers
+//! are zeros and N is the engine's sampling interval (1 when a metric observes every step).
 //!
 //! The child runs in its own process group (a Ctrl-C reaches fluidize only; LIGGGHTS traps
-//! SIGINT and SIGTERM and would go on) and gets SIGKILL if fluidize dies; it is killed and
-//! reaped on every other exit path (`Drop`). A child that exits or stops answering is an
-//! error within seconds: the wait for a file checks the process between polls and gives
-//! up after [`ANSWER_TIMEOUT`].
+//! SIGINT and SIGTERM and would go on) and, on Linux, gets SIGKILL if fluidize dies; it is
+//! killed and reaped on every other exit path (`Drop`). All waits poll without blocking,
+//! check the process between polls and give up after [`ANSWER_TIMEOUT`]: a child that
+//! dies or stops answering is a clear error within milliseconds (dead) or that timeout.
 
-use super::{
-    export::scene_steps, find_liggghts, write_deck, DeckFiles, LiggghtsError, RunFailure,
-};
+use super::{export::scene_steps, find_liggghts, write_deck, LiggghtsError, RunFailure};
 use crate::particles::{
     ContactDiagnostics, DemError, FluidLoad, ParticleId, ParticleSide, ParticleState,
 };
@@ -50,25 +47,24 @@ use crate::plan::{Plan, WallGeometry};
 use crate::scene::{FaceKind, Scene};
 use crate::vec3::{self, Vec3};
 use std::fmt::Write as _;
-use std::io::Read as _;
+use std::fs::File;
+use std::io::{ErrorKind, Read as _, Write as _};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 /// The input script of a file-coupled run, in the side's directory.
 pub const FILES_INPUT: &str = "in.files";
-/// The directory of the exchange files, in the side's directory.
+/// The directory of the exchange pipes, in the side's directory.
 pub const COUPLING_DIR: &str = "coupling";
-/// The dump a run without a fluid writes, in the side's directory.
-pub const DUMP_FILE: &str = "particles.dump";
 /// LIGGGHTS's log, in the side's directory.
 pub const FILES_LOG: &str = "log.liggghts";
 /// LIGGGHTS's screen output, in the side's directory.
 pub const FILES_SCREEN: &str = "screen.liggghts";
 /// The child's process id, in the side's directory (for the user, and the kill test).
 pub const PID_FILE: &str = "liggghts.pid";
-/// How long a wait for LIGGGHTS's next file may last before it counts as not answering.
-/// Longer than one 10 s sleep of LIGGGHTS plus the DEM steps of an interval.
+/// How long one wait for LIGGGHTS (its next particles, or its reading our answer) may last
+/// before it counts as not answering.
 pub const ANSWER_TIMEOUT: Duration = Duration::from_secs(60);
 /// LIGGGHTS's poll interval for a missing file (`sleep(10)` in cfd_datacoupling_file.cpp).
 pub const LIGGGHTS_POLL_S: f64 = 10.0;
@@ -95,24 +91,22 @@ pub const PULLED: [(&str, bool); 7] = [
 /// What one run's exchanges cost, as summary.json's `exchange` reports it.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct ExchangeCost {
-    /// Coupling exchanges done (coupled) or dump frames read (no fluid).
+    /// Coupling exchanges done.
     pub count: u64,
-    /// Seconds blocked waiting for LIGGGHTS's files (its DEM steps not overlapped with
-    /// ours, and any stall).
+    /// Seconds blocked waiting for LIGGGHTS: its particles (its DEM steps and its writing)
+    /// and its reading of our answers.
     pub wait_s: f64,
-    /// Seconds reading, parsing and writing the files on our side.
+    /// Seconds of our own side of the exchange: reading, parsing, formatting, writing.
     pub io_s: f64,
-    /// Answers that were not on disk when LIGGGHTS looked: each costs it up to 10 s.
+    /// Waits of 10 s or more (LIGGGHTS slept on a missing name: never expected here).
     pub stalls: u64,
 }
 
-/// How the side talks to LIGGGHTS.
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum Mode {
-    /// `couple/cfd` file exchange every `interval` DEM steps.
-    Coupled { interval: u64 },
-    /// A dump every `every` steps; nothing goes back.
-    Dump { every: u64 },
+/// One exchange name: the pipe, held open for reading and writing, not blocking.
+struct Pipe {
+    name: &'static str,
+    scalar: bool,
+    file: File,
 }
 
 /// The LIGGGHTS particle side, the stock binary over files.
@@ -123,25 +117,22 @@ pub struct LiggghtsFiles {
     input: PathBuf,
     log: PathBuf,
     screen: PathBuf,
-    mode: Mode,
+    interval: u64,
     child: Option<Child>,
+    pushed: Vec<Pipe>,
+    pulled: Vec<Pipe>,
     dt: f64,
     step: u64,
     total_steps: u64,
-    /// Exchanges completed (coupled).
-    exchanges: u64,
-    density_of_type: Vec<f64>,
+    /// Exchanges whose particles were read, and whose answers were written.
+    received: u64,
+    answered: u64,
     state: ParticleState,
     diagnostics: ContactDiagnostics,
     walls: Vec<WallGeometry>,
     periodic: [bool; 3],
     box_length: Vec3,
     initial_count: usize,
-    /// The load LIGGGHTS reads at its next exchange (the lag's memory).
-    last_load: FluidLoad,
-    /// Bytes of the dump not yet parsed, and the open dump.
-    dump_buffer: String,
-    dump: Option<std::fs::File>,
     cost: ExchangeCost,
     /// An error of `set_fluid_load` (which cannot return one), for the next advance.
     pending_error: Option<LiggghtsError>,
@@ -182,14 +173,15 @@ pub fn format_rows(rows: &[Vec3], scalar: bool) -> String {
 }
 
 /// Reads one exchange file LIGGGHTS wrote: `#` lines skipped, the count, then `count`
-/// rows of 1 or 3 numbers. `None` when it is incomplete or malformed.
+/// rows of 1 or 3 numbers, ending with a newline. `None` when incomplete or malformed.
 pub fn parse_rows(text: &str, scalar: bool) -> Option<Vec<Vec3>> {
-    let body: String = text
+    if !text.ends_with('\n') {
+        return None;
+    }
+    let mut tokens = text
         .lines()
         .filter(|l| !l.trim_start().starts_with('#'))
-        .collect::<Vec<_>>()
-        .join("\n");
-    let mut tokens = body.split_whitespace();
+        .flat_map(str::split_whitespace);
     let count: usize = tokens.next()?.parse().ok()?;
     let width = if scalar { 1 } else { 3 };
     let mut rows = Vec::with_capacity(count);
@@ -199,9 +191,6 @@ pub fn parse_rows(text: &str, scalar: bool) -> Option<Vec<Vec3>> {
             *c = tokens.next()?.parse().ok()?;
         }
         rows.push(r);
-    }
-    if !text.ends_with('\n') {
-        return None;
     }
     Some(rows)
 }
@@ -226,18 +215,6 @@ pub fn coupled_tail(coupling_dir: &Path, interval: u64, steps: u64) -> String {
     )
 }
 
-/// The commands that replace the deck's final `run` for a scene without a fluid: a dump
-/// of every `every` steps with ids and 17 significant digits.
-pub fn dump_tail(dump: &Path, every: u64, steps: u64) -> String {
-    let g = "%.17g";
-    format!(
-        "dump fluidize_dump all custom {every} {} id type x y z vx vy vz omegax omegay omegaz radius mass\n\
-         dump_modify fluidize_dump sort id format \"%d %d {g} {g} {g} {g} {g} {g} {g} {g} {g} {g} {g}\"\n\
-         run {steps}\n",
-        dump.display()
-    )
-}
-
 fn gcd(a: u64, b: u64) -> u64 {
     if b == 0 {
         a
@@ -246,17 +223,42 @@ fn gcd(a: u64, b: u64) -> u64 {
     }
 }
 
+/// Linux's O_NONBLOCK (x86-64 and aarch64).
+const O_NONBLOCK: i32 = 0o4000;
+
+/// Creates a named pipe at `path` and opens it for reading and writing without blocking
+/// (on Linux such an open never waits for a peer).
+fn make_pipe(path: &Path) -> Result<File, LiggghtsError> {
+    use std::os::unix::ffi::OsStrExt;
+    use std::os::unix::fs::OpenOptionsExt;
+    extern "C" {
+        fn mkfifo(path: *const std::ffi::c_char, mode: u32) -> std::ffi::c_int;
+    }
+    let c = std::ffi::CString::new(path.as_os_str().as_bytes())
+        .map_err(|_| io_err("creating", path, ErrorKind::InvalidInput.into()))?;
+    if unsafe { mkfifo(c.as_ptr(), 0o600) } != 0 {
+        return Err(io_err(
+            "creating the pipe",
+            path,
+            std::io::Error::last_os_error(),
+        ));
+    }
+    std::fs::OpenOptions::new()
+        .read(true)
+        .write(true)
+        .custom_flags(O_NONBLOCK)
+        .open(path)
+        .map_err(|e| io_err("opening the pipe", path, e))
+}
+
 impl LiggghtsFiles {
-    /// The side for a run: coupled through files when the scene has a fluid (and moving
-    /// particles), a dump otherwise. Writes the deck into `dir`, clears the exchange files
-    /// of an earlier run and, for a dump, starts LIGGGHTS (a coupled run starts it with
-    /// the first load).
+    /// The side for a run: writes the deck into `dir`, replaces the exchange files of an
+    /// earlier run by fresh pipes and starts LIGGGHTS, exchanging every CFD step (coupled
+    /// scenes) or every sample (scenes without a fluid).
     pub fn new(scene: &Scene, plan: &Plan, dir: &Path) -> Result<LiggghtsFiles, LiggghtsError> {
         let coupled = plan.coupling.is_some() && !plan.frozen;
-        let mode = match (&plan.fluid, coupled) {
-            (Some(f), true) => Mode::Coupled {
-                interval: f.dem_steps_per_cfd,
-            },
+        let (interval, total) = match (&plan.fluid, coupled) {
+            (Some(f), true) => (f.dem_steps_per_cfd, scene_steps(plan)),
             _ => {
                 let o = &plan.output;
                 let every = if plan.observe_every_step {
@@ -268,67 +270,52 @@ impl LiggghtsFiles {
                     }
                     g.max(1)
                 };
-                Mode::Dump { every }
+                (every, plan.dem.steps)
             }
         };
-        Self::with_mode(scene, plan, dir, mode)
+        Self::coupled(scene, plan, dir, interval, total)
     }
 
-    /// As [`LiggghtsFiles::new`], coupled through files every `interval` DEM steps for
-    /// `plan.dem.steps` steps whatever the scene (the benchmark's exchange cost).
+    /// As [`LiggghtsFiles::new`], exchanging every `interval` DEM steps for `total` steps
+    /// whatever the scene (the benchmark measures the exchange this way).
     pub fn coupled(
         scene: &Scene,
         plan: &Plan,
         dir: &Path,
         interval: u64,
-    ) -> Result<LiggghtsFiles, LiggghtsError> {
-        Self::with_mode(scene, plan, dir, Mode::Coupled { interval })
-    }
-
-    fn with_mode(
-        scene: &Scene,
-        plan: &Plan,
-        dir: &Path,
-        mode: Mode,
+        total: u64,
     ) -> Result<LiggghtsFiles, LiggghtsError> {
         let exe = find_liggghts()?;
-        let total_steps = match mode {
-            Mode::Coupled { .. } if plan.fluid.is_some() => scene_steps(plan),
-            _ => plan.dem.steps,
-        };
-        if let Mode::Coupled { interval } = mode {
-            if interval == 0 || total_steps % interval != 0 {
-                return Err(LiggghtsError::Unsupported {
-                    what: format!("a coupling interval of {interval} DEM steps for {total_steps} steps"),
-                    why: "the file exchange needs a whole number of intervals".into(),
-                });
-            }
-            let faces = scene.domain.faces.by_axis();
-            if faces.iter().flatten().any(|f| *f == FaceKind::Open) {
-                return Err(LiggghtsError::Unsupported {
-                    what: "open domain faces with --particles liggghts-files".into(),
-                    why: "LIGGGHTS's file coupling cannot lose particles during a coupled run (its files have no ids); use --particles liggghts".into(),
-                });
-            }
+        if interval == 0 || total % interval != 0 {
+            return Err(LiggghtsError::Unsupported {
+                what: format!("an exchange every {interval} DEM steps for {total} steps"),
+                why: "the file exchange needs a whole number of intervals".into(),
+            });
         }
-        let deck: DeckFiles = write_deck(scene, &plan.initial, plan.dem.dt, total_steps, dir)?;
+        let faces = scene.domain.faces.by_axis();
+        if faces.iter().flatten().any(|f| *f == FaceKind::Open) {
+            return Err(LiggghtsError::Unsupported {
+                what: "open domain faces with --particles liggghts-files".into(),
+                why: "LIGGGHTS's file coupling cannot lose particles during a run (its files have no ids); use --particles liggghts".into(),
+            });
+        }
+        let deck = write_deck(scene, &plan.initial, plan.dem.dt, total, dir)?;
         let dir = deck.dir.clone();
         let coupling = dir.join(COUPLING_DIR);
-        // Stale exchange files of an earlier run would be read as fresh data.
+        // Exchange files of an earlier run would be read as fresh data.
         match std::fs::remove_dir_all(&coupling) {
-            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            Err(e) if e.kind() != ErrorKind::NotFound => {
                 return Err(io_err("clearing the old exchange files", &coupling, e))
             }
             _ => {}
         }
         std::fs::create_dir_all(&coupling)
             .map_err(|e| io_err("creating the exchange directory", &coupling, e))?;
-        let dump_path = dir.join(DUMP_FILE);
         let log = dir.join(FILES_LOG);
         let screen = dir.join(FILES_SCREEN);
-        for stale in [&dump_path, &log, &screen, &dir.join(PID_FILE)] {
+        for stale in [&log, &screen, &dir.join(PID_FILE)] {
             match std::fs::remove_file(stale) {
-                Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                Err(e) if e.kind() != ErrorKind::NotFound => {
                     return Err(io_err("removing the old file", stale, e))
                 }
                 _ => {}
@@ -336,23 +323,45 @@ impl LiggghtsFiles {
         }
         let script = std::fs::read_to_string(&deck.input)
             .map_err(|e| io_err("reading", &deck.input, e))?;
+        // The deck ends with its `run`; the coupled run replaces it.
         let head = script
             .trim_end()
             .rsplit_once('\n')
-            .map(|(head, last)| {
-                debug_assert!(last.starts_with("run "));
-                head
-            })
+            .map(|(head, _run)| head)
             .unwrap_or("");
-        let tail = match mode {
-            Mode::Coupled { interval } => coupled_tail(&coupling, interval, total_steps),
-            Mode::Dump { every } => dump_tail(&dump_path, every, total_steps),
-        };
+        // As the in-process side: all-pairs neighbour lists for a few particles (binning a
+        // large box for them dominates LIGGGHTS's time otherwise).
+        let head: String = head
+            .lines()
+            .map(|l| match l.strip_suffix(" bin") {
+                Some(h) if plan.initial.len() <= super::library::NSQ_LIMIT && l.starts_with("neighbor ") => {
+                    format!("{h} nsq\n")
+                }
+                _ => format!("{l}\n"),
+            })
+            .collect();
         let input = dir.join(FILES_INPUT);
-        std::fs::write(&input, format!("{head}\n{tail}"))
-            .map_err(|e| io_err("writing", &input, e))?;
+        std::fs::write(
+            &input,
+            format!("{head}{}", coupled_tail(&coupling, interval, total)),
+        )
+        .map_err(|e| io_err("writing", &input, e))?;
+        let pipes = |names: &[(&'static str, bool)]| -> Result<Vec<Pipe>, LiggghtsError> {
+            names
+                .iter()
+                .map(|&(name, scalar)| {
+                    Ok(Pipe {
+                        name,
+                        scalar,
+                        file: make_pipe(&coupling.join(format!("{name}0")))?,
+                    })
+                })
+                .collect()
+        };
+        let pushed = pipes(&PUSHED)?;
+        let pulled = pipes(&PULLED)?;
 
-        let density_of_type = scene.materials.values().map(|m| m.density).collect();
+        let density: Vec<f64> = scene.materials.values().map(|m| m.density).collect();
         let mut me = LiggghtsFiles {
             exe,
             dir,
@@ -360,57 +369,27 @@ impl LiggghtsFiles {
             input,
             log,
             screen,
-            mode,
+            interval,
             child: None,
+            pushed,
+            pulled,
             dt: plan.dem.dt,
             step: 0,
-            total_steps,
-            exchanges: 0,
-            density_of_type,
-            state: ParticleState::default(),
+            total_steps: total,
+            received: 0,
+            answered: 0,
+            state: initial_state(plan, &density),
             diagnostics: ContactDiagnostics::default(),
             walls: plan.walls.iter().map(|w| w.geometry).collect(),
             periodic: plan.periodic,
             box_length: vec3::sub(plan.domain_max, plan.domain_min),
             initial_count: plan.initial.len(),
-            last_load: FluidLoad::default(),
-            dump_buffer: String::new(),
-            dump: None,
             cost: ExchangeCost::default(),
             pending_error: None,
         };
-        me.initial_state(plan);
-        if let Mode::Dump { .. } = mode {
-            me.start()?;
-            // The frame of step 0 (written at setup) checks that LIGGGHTS took the deck.
-            me.read_dump_until(0)?;
-        }
+        me.update_diagnostics();
+        me.start()?;
         Ok(me)
-    }
-
-    /// The particles as the data file gives them (ids 0.., masses from the densities).
-    fn initial_state(&mut self, plan: &Plan) {
-        let p = &plan.initial;
-        let s = &mut self.state;
-        *s = ParticleState::default();
-        for i in 0..p.len() {
-            let r = p.radius[i];
-            let m = self.density_of_type[p.material[i] as usize]
-                * 4.0
-                / 3.0
-                * std::f64::consts::PI
-                * r.powi(3);
-            s.id.push(ParticleId(i as u64));
-            s.position.push(p.position[i]);
-            s.velocity.push(p.velocity.get(i).copied().unwrap_or_default());
-            s.angular_velocity
-                .push(p.angular_velocity.get(i).copied().unwrap_or_default());
-            s.radius.push(r);
-            s.mass.push(m);
-            s.inertia.push(0.4 * m * r * r);
-            s.material.push(p.material[i]);
-        }
-        self.update_diagnostics();
     }
 
     fn update_diagnostics(&mut self) {
@@ -423,7 +402,7 @@ impl LiggghtsFiles {
         );
     }
 
-    /// The directory with the deck, the exchange files, the log and the screen output.
+    /// The directory with the deck, the exchange pipes, the log and the screen output.
     pub fn dir(&self) -> &Path {
         &self.dir
     }
@@ -431,11 +410,6 @@ impl LiggghtsFiles {
     /// What the exchanges cost so far.
     pub fn cost(&self) -> ExchangeCost {
         self.cost
-    }
-
-    /// Whether the fluid forces lag one coupling interval (the coupled mode).
-    pub fn lagged(&self) -> bool {
-        matches!(self.mode, Mode::Coupled { .. })
     }
 
     fn command_line(&self) -> String {
@@ -449,8 +423,8 @@ impl LiggghtsFiles {
 
     /// Starts `liggghts -in in.files` in the side's directory.
     fn start(&mut self) -> Result<(), LiggghtsError> {
-        let out = std::fs::File::create(&self.screen)
-            .map_err(|e| io_err("creating", &self.screen, e))?;
+        let out =
+            File::create(&self.screen).map_err(|e| io_err("creating", &self.screen, e))?;
         let err = out
             .try_clone()
             .map_err(|e| io_err("opening", &self.screen, e))?;
@@ -471,14 +445,14 @@ impl LiggghtsFiles {
             source,
         })?;
         let pid = self.dir.join(PID_FILE);
-        std::fs::write(&pid, format!("{}\n", child.id())).map_err(|e| io_err("writing", &pid, e))?;
+        let written = std::fs::write(&pid, format!("{}\n", child.id()));
         self.child = Some(child);
-        Ok(())
+        written.map_err(|e| io_err("writing", &pid, e))
     }
 
     /// The failure of a child that has exited (or was killed): its status, its own ERROR
     /// line and the end of its log.
-    fn failure(&mut self, status: String, why: &str) -> LiggghtsError {
+    fn failure(&self, status: String, why: &str) -> LiggghtsError {
         let log_text = std::fs::read_to_string(&self.log).unwrap_or_default();
         let screen_text = std::fs::read_to_string(&self.screen).unwrap_or_default();
         let error_line = log_text
@@ -496,7 +470,7 @@ impl LiggghtsFiles {
         LiggghtsError::Rejected(Box::new(RunFailure {
             command: self.command_line(),
             workdir: self.dir.clone(),
-            status: format!("{status}; {why} at DEM step {}", self.step),
+            status: format!("{status}; {why}, at DEM step {}", self.step),
             error_line,
             log: shown,
             log_tail: tail,
@@ -506,12 +480,16 @@ impl LiggghtsFiles {
     /// Checks that the child still runs; an exit before we are done is an error.
     fn check_child(&mut self, waiting_for: &str) -> Result<(), LiggghtsError> {
         let Some(child) = self.child.as_mut() else {
-            return Ok(());
+            return Err(self.failure(
+                "not running".into(),
+                &format!("LIGGGHTS is gone while fluidize waits for {waiting_for}"),
+            ));
         };
         match child.try_wait() {
             Ok(None) => Ok(()),
             Ok(Some(status)) => {
                 self.child = None;
+                // Its last words reach the log and screen files as it exits.
                 Err(self.failure(
                     status.to_string(),
                     &format!("LIGGGHTS exited while fluidize waited for {waiting_for}"),
@@ -521,34 +499,30 @@ impl LiggghtsFiles {
         }
     }
 
-    /// Waits until `ready()` holds, polling (briefly spinning, then sleeping up to 1 ms),
-    /// checking the child between polls, at most [`ANSWER_TIMEOUT`].
-    fn wait_for(
-        &mut self,
-        what: &str,
-        mut ready: impl FnMut() -> bool,
-    ) -> Result<(), LiggghtsError> {
-        let start = Instant::now();
-        let mut polls = 0u32;
-        while !ready() {
-            polls += 1;
-            if polls % 16 == 0 {
-                self.check_child(what)?;
-                if start.elapsed() > ANSWER_TIMEOUT {
-                    let why = format!(
+    /// One poll of a wait: checks the child every 16th poll and the timeout, then yields
+    /// (first polls) or sleeps 50 µs, later 0.5 ms.
+    fn pause(&mut self, polls: &mut u32, start: Instant, what: &str) -> Result<(), LiggghtsError> {
+        *polls += 1;
+        if *polls % 16 == 0 {
+            self.check_child(what)?;
+            if start.elapsed() > ANSWER_TIMEOUT {
+                let e = self.failure(
+                    "still running, killed".into(),
+                    &format!(
                         "LIGGGHTS stopped answering: no {what} within {} s",
                         ANSWER_TIMEOUT.as_secs()
-                    );
-                    let e = self.failure("still running, killed".into(), &why);
-                    self.kill();
-                    return Err(e);
-                }
+                    ),
+                );
+                self.kill();
+                return Err(e);
             }
-            if polls < 200 {
-                std::thread::yield_now();
-            } else {
-                std::thread::sleep(Duration::from_micros(if polls < 2000 { 100 } else { 1000 }));
-            }
+        }
+        if *polls < 64 {
+            std::thread::yield_now();
+        } else if *polls < 4096 {
+            std::thread::sleep(Duration::from_micros(50));
+        } else {
+            std::thread::sleep(Duration::from_micros(500));
         }
         Ok(())
     }
@@ -560,51 +534,69 @@ impl LiggghtsFiles {
         }
     }
 
-    fn path(&self, name: &str, token: u8) -> PathBuf {
-        self.coupling.join(format!("{name}{token}"))
+    /// Renames `name1` back to `name0` once LIGGGHTS has renamed the pipe to `name1`.
+    fn restore(&mut self, name: &str, what: &str) -> Result<(), LiggghtsError> {
+        let (one, zero) = (
+            self.coupling.join(format!("{name}1")),
+            self.coupling.join(format!("{name}0")),
+        );
+        let (start, mut polls) = (Instant::now(), 0);
+        while !one.exists() {
+            self.pause(&mut polls, start, what)?;
+        }
+        std::fs::rename(&one, &zero).map_err(|e| io_err("handing back", &one, e))
     }
 
-    /// Waits for the pushed files of the next exchange, reads them into `state` and hands
-    /// the tokens back (`name1` -> `name0`).
+    /// Reads LIGGGHTS's pushes of the next exchange into `state` and hands their names
+    /// back.
     fn receive(&mut self) -> Result<(), LiggghtsError> {
-        let names: Vec<PathBuf> = PUSHED.iter().map(|(n, _)| self.path(n, 1)).collect();
-        let t = Instant::now();
-        let what = format!("the particles of exchange {}", self.exchanges);
-        self.wait_for(&what, || names.iter().all(|p| p.exists()))?;
-        self.cost.wait_s += t.elapsed().as_secs_f64();
-        let t = Instant::now();
+        let n = self.state.len();
         let mut columns: Vec<Vec<Vec3>> = Vec::with_capacity(PUSHED.len());
-        for ((name, scalar), path) in PUSHED.iter().zip(&names) {
-            // Renamed into place after its rows were flushed; a read that comes up short
-            // is retried (a few times) rather than trusted.
-            let mut rows = None;
-            for _ in 0..100 {
-                let text = std::fs::read_to_string(path).map_err(|e| io_err("reading", path, e))?;
-                rows = parse_rows(&text, *scalar);
-                if rows.is_some() {
-                    break;
+        for k in 0..self.pushed.len() {
+            let (name, scalar) = (self.pushed[k].name, self.pushed[k].scalar);
+            let what = format!("`{name}` of exchange {}", self.received);
+            let mut text = String::new();
+            let mut buf = vec![0u8; 1 << 16];
+            let (start, mut polls) = (Instant::now(), 0);
+            // Complete: the count line and n rows.
+            while text.bytes().filter(|&b| b == b'\n').count() < n + 1 {
+                match self.pushed[k].file.read(&mut buf) {
+                    Ok(0) => self.pause(&mut polls, start, &what)?,
+                    Ok(got) => {
+                        text.push_str(&String::from_utf8_lossy(&buf[..got]));
+                        polls = 0;
+                    }
+                    Err(e) if e.kind() == ErrorKind::WouldBlock => {
+                        self.pause(&mut polls, start, &what)?
+                    }
+                    Err(e) if e.kind() == ErrorKind::Interrupted => {}
+                    Err(e) => return Err(io_err("reading", &self.coupling.join(name), e)),
                 }
-                std::thread::sleep(Duration::from_millis(1));
             }
-            let rows = rows.ok_or_else(|| LiggghtsError::LogFormat {
-                log: path.clone(),
-                message: format!("LIGGGHTS's `{name}` file is not a count followed by that many rows"),
+            let waited = start.elapsed().as_secs_f64();
+            self.cost.wait_s += waited;
+            if waited >= 0.95 * LIGGGHTS_POLL_S {
+                self.cost.stalls += 1;
+            }
+            let t = Instant::now();
+            let rows = parse_rows(&text, scalar).ok_or_else(|| LiggghtsError::LogFormat {
+                log: self.coupling.join(format!("{name}1")),
+                message: format!("LIGGGHTS's `{name}` is not a count and {n} rows of numbers"),
             })?;
-            if rows.len() != self.state.len() {
+            if rows.len() != n {
                 return Err(LiggghtsError::LogFormat {
-                    log: path.clone(),
+                    log: self.coupling.join(format!("{name}1")),
                     message: format!(
-                        "{} rows, but the run has {} particles (file coupling cannot add or lose particles)",
-                        rows.len(),
-                        self.state.len()
+                        "{} rows, but the run has {n} particles (file coupling cannot add or lose particles)",
+                        rows.len()
                     ),
                 });
             }
             columns.push(rows);
-        }
-        for (name, _) in PUSHED {
-            let (from, to) = (self.path(name, 1), self.path(name, 0));
-            std::fs::rename(&from, &to).map_err(|e| io_err("handing back", &from, e))?;
+            self.cost.io_s += t.elapsed().as_secs_f64();
+            let t = Instant::now();
+            self.restore(name, &format!("LIGGGHTS to hand over `{name}1`"))?;
+            self.cost.wait_s += t.elapsed().as_secs_f64();
         }
         let s = &mut self.state;
         s.position.copy_from_slice(&columns[0]);
@@ -613,225 +605,114 @@ impl LiggghtsFiles {
             *r = row[0];
         }
         s.angular_velocity.copy_from_slice(&columns[3]);
-        self.exchanges += 1;
-        self.cost.count += 1;
-        self.cost.io_s += t.elapsed().as_secs_f64();
+        self.received += 1;
         Ok(())
     }
 
-    /// Publishes `load` for LIGGGHTS's next pull, once it consumed the previous one (when
-    /// `after_first`); counts a stall when LIGGGHTS had already pushed its next exchange.
-    fn publish(&mut self, load: &FluidLoad, after_first: bool) -> Result<(), LiggghtsError> {
-        if after_first {
-            let consumed: Vec<PathBuf> = PULLED.iter().map(|(n, _)| self.path(n, 1)).collect();
-            let t = Instant::now();
-            self.wait_for("LIGGGHTS to read the fluid forces", || {
-                consumed.iter().all(|p| p.exists())
-            })?;
-            self.cost.wait_s += t.elapsed().as_secs_f64();
-            for p in &consumed {
-                std::fs::remove_file(p).map_err(|e| io_err("removing", p, e))?;
-            }
-        }
+    /// Writes `load` into the pull pipes, one after the other as LIGGGHTS reads them,
+    /// handing each name back before the next.
+    fn answer(&mut self, load: &FluidLoad) -> Result<(), LiggghtsError> {
         let t = Instant::now();
         let n = self.state.len();
         let get = |v: &[Vec3], i: usize| v.get(i).copied().unwrap_or([0.0; 3]);
-        let zeros = vec![[0.0; 3]; n];
-        let ksl: Vec<Vec3> = (0..n)
-            .map(|i| [load.drag_coefficient.get(i).copied().unwrap_or(0.0), 0.0, 0.0])
+        let texts: Vec<String> = PULLED
+            .iter()
+            .map(|&(name, scalar)| {
+                let rows: Vec<Vec3> = match name {
+                    "dragforce" => (0..n).map(|i| get(&load.explicit, i)).collect(),
+                    "Ksl" => (0..n)
+                        .map(|i| [load.drag_coefficient.get(i).copied().unwrap_or(0.0), 0.0, 0.0])
+                        .collect(),
+                    "uf" => (0..n).map(|i| get(&load.fluid_velocity, i)).collect(),
+                    _ => vec![[0.0; 3]; n],
+                };
+                format_rows(&rows, scalar)
+            })
             .collect();
-        let uf: Vec<Vec3> = (0..n).map(|i| get(&load.fluid_velocity, i)).collect();
-        let drag: Vec<Vec3> = (0..n).map(|i| get(&load.explicit, i)).collect();
-        // Last pulled first: once `dragforce0` is there, all are.
-        for (name, scalar) in PULLED.iter().rev() {
-            let rows = match *name {
-                "dragforce" => &drag,
-                "Ksl" => &ksl,
-                "uf" => &uf,
-                _ => &zeros,
-            };
-            let tmp = self.coupling.join(format!("{name}.fluidize-tmp"));
-            std::fs::write(&tmp, format_rows(rows, *scalar))
-                .map_err(|e| io_err("writing", &tmp, e))?;
-            let to = self.path(name, 0);
-            std::fs::rename(&tmp, &to).map_err(|e| io_err("publishing", &to, e))?;
-        }
-        // LIGGGHTS pushes before it pulls: its next particles already there means it found
-        // (or is about to find) no answer, and sleeps 10 s.
-        if after_first && self.path(PUSHED[PUSHED.len() - 1].0, 1).exists() {
-            self.cost.stalls += 1;
-        }
         self.cost.io_s += t.elapsed().as_secs_f64();
+        for (k, text) in texts.iter().enumerate() {
+            let name = self.pulled[k].name;
+            let what = format!("LIGGGHTS to read `{name}` of exchange {}", self.answered);
+            let bytes = text.as_bytes();
+            let mut at = 0;
+            let (start, mut polls) = (Instant::now(), 0);
+            while at < bytes.len() {
+                match self.pulled[k].file.write(&bytes[at..]) {
+                    Ok(0) => self.pause(&mut polls, start, &what)?,
+                    Ok(put) => at += put,
+                    Err(e) if e.kind() == ErrorKind::WouldBlock => {
+                        self.pause(&mut polls, start, &what)?
+                    }
+                    Err(e) if e.kind() == ErrorKind::Interrupted => {}
+                    Err(e) => return Err(io_err("writing", &self.coupling.join(name), e)),
+                }
+            }
+            self.restore(name, &what)?;
+            self.cost.wait_s += start.elapsed().as_secs_f64();
+        }
+        self.answered += 1;
+        self.cost.count += 1;
         Ok(())
     }
 
-    /// Coupled: the first advance. LIGGGHTS exchanged at step 0 with the load of the
-    /// initial particles; it gets that load again for the second interval (the lag).
-    fn advance_coupled(&mut self, steps: u64, interval: u64) -> Result<(), LiggghtsError> {
-        if steps != interval {
-            return Err(LiggghtsError::Unsupported {
-                what: format!("an advance of {steps} DEM steps"),
-                why: format!("the file-coupled run exchanges every {interval} steps"),
-            });
+    /// Answers the current exchange (reading its particles first if not done yet).
+    fn answer_current(&mut self, load: &FluidLoad) -> Result<(), LiggghtsError> {
+        if self.received == self.answered {
+            // Exchange 0 (setup): LIGGGHTS pushes the initial particles, which the engine
+            // already has at full precision; they are read and kept as they were.
+            let keep = self.state.clone();
+            self.receive()?;
+            self.state = keep;
         }
-        if self.child.is_none() && self.exchanges == 0 {
-            // No load was set (a scene whose load the engine never sets): zero forces.
-            let load = FluidLoad::default();
-            self.publish(&load, false)?;
-            self.last_load = load;
-            self.start()?;
-        }
-        if self.exchanges == 0 {
-            self.receive()?; // step 0, as we started it
-            let load = self.last_load.clone();
-            self.publish(&load, true)?;
-        }
-        self.receive()?;
-        self.step += steps;
-        if self.step >= self.total_steps {
-            self.finish_child()?;
-        }
-        Ok(())
+        self.answer(load)
     }
 
-    /// After the last exchange LIGGGHTS ends its run: wait (briefly) for it to exit cleanly.
+    /// After the last exchange LIGGGHTS ends its run: wait for it to exit cleanly.
     fn finish_child(&mut self) -> Result<(), LiggghtsError> {
-        let start = Instant::now();
+        let (start, mut polls) = (Instant::now(), 0);
         while let Some(child) = self.child.as_mut() {
             match child.try_wait() {
                 Ok(Some(status)) => {
                     self.child = None;
                     if !status.success() {
-                        return Err(self.failure(status.to_string(), "LIGGGHTS failed at the end of its run"));
+                        return Err(self.failure(
+                            status.to_string(),
+                            "LIGGGHTS failed at the end of its run",
+                        ));
                     }
                 }
-                Ok(None) if start.elapsed() < Duration::from_secs(20) => {
-                    std::thread::sleep(Duration::from_millis(2))
-                }
-                Ok(None) => {
-                    self.kill();
-                }
+                Ok(None) => self.pause(&mut polls, start, "LIGGGHTS to end its run")?,
                 Err(e) => return Err(io_err("watching the liggghts process", &self.dir, e)),
             }
         }
         Ok(())
     }
 
-    /// Dump: reads frames until the one of `target` step, into `state`.
-    fn read_dump_until(&mut self, target: u64) -> Result<(), LiggghtsError> {
-        let path = self.dir.join(DUMP_FILE);
-        loop {
-            if self.dump.is_none() {
-                if path.exists() {
-                    self.dump = Some(
-                        std::fs::File::open(&path).map_err(|e| io_err("opening", &path, e))?,
-                    );
-                } else {
-                    let p = path.clone();
-                    let tw = Instant::now();
-                    self.wait_for("the first dump frame", || p.exists())?;
-                    self.cost.wait_s += tw.elapsed().as_secs_f64();
-                    continue;
-                }
+    fn advance_files(&mut self, steps: u64) -> Result<(), LiggghtsError> {
+        if let Some(e) = self.pending_error.take() {
+            self.kill();
+            return Err(e);
+        }
+        if steps % self.interval != 0 {
+            return Err(LiggghtsError::Unsupported {
+                what: format!("an advance of {steps} DEM steps"),
+                why: format!("this run exchanges with LIGGGHTS every {} steps", self.interval),
+            });
+        }
+        for _ in 0..steps / self.interval {
+            if self.answered * self.interval <= self.step {
+                // No load set for this interval (no fluid): zero forces.
+                self.answer_current(&FluidLoad::default())?;
             }
-            let ti = Instant::now();
-            let mut chunk = String::new();
-            self.dump
-                .as_mut()
-                .expect("opened above")
-                .read_to_string(&mut chunk)
-                .map_err(|e| io_err("reading", &path, e))?;
-            self.dump_buffer.push_str(&chunk);
-            let mut found = false;
-            while let Some((frame_step, consumed)) = self.parse_frame(&path)? {
-                self.dump_buffer.drain(..consumed);
-                self.cost.count += 1;
-                if frame_step == target {
-                    found = true;
-                    break;
-                }
-                if frame_step > target {
-                    return Err(LiggghtsError::LogFormat {
-                        log: path.clone(),
-                        message: format!("frame of step {frame_step} where step {target} was expected"),
-                    });
-                }
-            }
-            self.cost.io_s += ti.elapsed().as_secs_f64();
-            if found {
-                self.update_diagnostics();
-                return Ok(());
-            }
-            // Nothing complete yet: wait for the file to grow (the check comes before the
-            // one on the child, so a last frame written just before it exits is read).
-            let before = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
-            let p = path.clone();
-            let tw = Instant::now();
-            let what = format!("the dump frame of step {target}");
-            self.wait_for(&what, || {
-                std::fs::metadata(&p).map(|m| m.len()).unwrap_or(0) > before
-            })?;
-            self.cost.wait_s += tw.elapsed().as_secs_f64();
+            self.receive()?;
+            self.step += self.interval;
         }
-    }
-
-    /// Parses one complete frame at the start of the dump buffer into `state`: its step
-    /// and the bytes it took; `None` when the buffer holds no complete frame yet.
-    fn parse_frame(&mut self, path: &Path) -> Result<Option<(u64, usize)>, LiggghtsError> {
-        let bad = |message: String| LiggghtsError::LogFormat {
-            log: path.to_path_buf(),
-            message,
-        };
-        let buf = &self.dump_buffer;
-        // Lines with their end offsets; only complete lines count.
-        let mut lines = Vec::new();
-        let mut start = 0;
-        for (i, b) in buf.bytes().enumerate() {
-            if b == b'\n' {
-                lines.push((&buf[start..i], i + 1));
-                start = i + 1;
-                if lines.len() >= 9 {
-                    let n: usize = lines[3].0.trim().parse().unwrap_or(usize::MAX);
-                    if n != usize::MAX && lines.len() >= 9 + n {
-                        break;
-                    }
-                }
-            }
+        if self.step >= self.total_steps {
+            // LIGGGHTS exchanges once more at its last step; forces for after the end.
+            self.answer_current(&FluidLoad::default())?;
+            self.finish_child()?;
         }
-        if lines.len() < 9 {
-            return Ok(None);
-        }
-        if lines[0].0 != "ITEM: TIMESTEP" || lines[2].0 != "ITEM: NUMBER OF ATOMS" {
-            return Err(bad(format!("not a LIGGGHTS dump frame: `{}`", lines[0].0)));
-        }
-        let step: u64 = lines[1].0.trim().parse().map_err(|_| bad(format!("bad step `{}`", lines[1].0)))?;
-        let n: usize = lines[3].0.trim().parse().map_err(|_| bad(format!("bad count `{}`", lines[3].0)))?;
-        if lines.len() < 9 + n {
-            return Ok(None);
-        }
-        let consumed = lines[8 + n].1;
-        let mut s = ParticleState::default();
-        for (line, _) in &lines[9..9 + n] {
-            let v: Vec<f64> = line
-                .split_whitespace()
-                .map(|t| t.parse::<f64>())
-                .collect::<Result<_, _>>()
-                .map_err(|_| bad(format!("bad atom row `{line}`")))?;
-            if v.len() != 13 {
-                return Err(bad(format!("atom row with {} columns, expected 13: `{line}`", v.len())));
-            }
-            let (r, m) = (v[11], v[12]);
-            s.id.push(ParticleId((v[0] as u64).saturating_sub(1)));
-            s.material.push((v[1] as u16).saturating_sub(1));
-            s.position.push([v[2], v[3], v[4]]);
-            s.velocity.push([v[5], v[6], v[7]]);
-            s.angular_velocity.push([v[8], v[9], v[10]]);
-            s.radius.push(r);
-            s.mass.push(m);
-            s.inertia.push(0.4 * m * r * r);
-        }
-        self.state = s;
-        Ok(Some((step, consumed)))
+        Ok(())
     }
 
     fn check_finite(&self) -> Result<(), DemError> {
@@ -853,22 +734,45 @@ impl LiggghtsFiles {
     /// The line a run ends with: what the exchanges cost.
     pub fn cost_line(&self) -> String {
         let c = self.cost;
-        let mean_ms = if c.count > 0 {
-            1e3 * c.wait_s / c.count as f64
-        } else {
-            0.0
+        let per = |x: f64| {
+            if c.count > 0 {
+                1e3 * x / c.count as f64
+            } else {
+                0.0
+            }
         };
-        match self.mode {
-            Mode::Coupled { interval } => format!(
-                "liggghts-files: {} exchanges (every {interval} DEM steps): waited {:.3} s for LIGGGHTS (mean {mean_ms:.3} ms), file I/O {:.3} s, {} stall(s) of {LIGGGHTS_POLL_S} s; fluid forces lag one coupling interval",
-                c.count, c.wait_s, c.io_s, c.stalls
-            ),
-            Mode::Dump { every } => format!(
-                "liggghts-files: {} dump frames read (every {every} DEM steps): waited {:.3} s for LIGGGHTS (mean {mean_ms:.3} ms), file I/O {:.3} s; no fluid, so no exchange back and no stalls",
-                c.count, c.wait_s, c.io_s
-            ),
-        }
+        format!(
+            "liggghts-files: {} exchanges (every {} DEM steps) through named pipes: {:.3} s waiting for LIGGGHTS (mean {:.3} ms, its DEM steps included), {:.3} s our file I/O (mean {:.3} ms), {} stall(s) of {LIGGGHTS_POLL_S} s; no lag in the fluid forces",
+            c.count,
+            self.interval,
+            c.wait_s,
+            per(c.wait_s),
+            c.io_s,
+            per(c.io_s),
+            c.stalls
+        )
     }
+}
+
+/// The particles as the data file gives them (ids 0.., masses from the densities).
+fn initial_state(plan: &Plan, density: &[f64]) -> ParticleState {
+    let p = &plan.initial;
+    let mut s = ParticleState::default();
+    for i in 0..p.len() {
+        let r = p.radius[i];
+        let rho = density.get(p.material[i] as usize).copied().unwrap_or(f64::NAN);
+        let m = rho * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+        s.id.push(ParticleId(i as u64));
+        s.position.push(p.position[i]);
+        s.velocity.push(p.velocity.get(i).copied().unwrap_or_default());
+        s.angular_velocity
+            .push(p.angular_velocity.get(i).copied().unwrap_or_default());
+        s.radius.push(r);
+        s.mass.push(m);
+        s.inertia.push(0.4 * m * r * r);
+        s.material.push(p.material[i]);
+    }
+    s
 }
 
 /// The child in its own process group (a Ctrl-C goes to fluidize, which then kills it)
@@ -883,6 +787,7 @@ fn child_safety(command: &mut Command) {
         }
         const PR_SET_PDEATHSIG: std::ffi::c_int = 1;
         const SIGKILL: std::ffi::c_ulong = 9;
+        // Only an async-signal-safe system call between fork and exec.
         command.pre_exec(|| {
             prctl(PR_SET_PDEATHSIG, SIGKILL);
             Ok(())
@@ -905,25 +810,11 @@ fn dem_error(e: LiggghtsError) -> DemError {
 
 impl ParticleSide for LiggghtsFiles {
     fn advance(&mut self, steps: u64) -> Result<(), DemError> {
-        if let Some(e) = self.pending_error.take() {
-            self.kill();
-            return Err(dem_error(e));
-        }
-        if steps == 0 {
-            return Ok(());
-        }
-        match self.mode {
-            Mode::Coupled { interval } => self.advance_coupled(steps, interval).map_err(dem_error)?,
-            Mode::Dump { .. } => {
-                let target = self.step + steps;
-                self.read_dump_until(target).map_err(dem_error)?;
-                self.step = target;
-                if self.step >= self.total_steps {
-                    self.finish_child().map_err(dem_error)?;
-                }
-            }
-        }
-        if let Mode::Coupled { .. } = self.mode {
+        if steps > 0 {
+            self.advance_files(steps).map_err(|e| {
+                self.kill();
+                dem_error(e)
+            })?;
             self.update_diagnostics();
         }
         self.check_finite()
@@ -953,38 +844,26 @@ impl ParticleSide for LiggghtsFiles {
         self.initial_count.saturating_sub(self.state.len()) as u64
     }
     fn set_fluid_load(&mut self, load: FluidLoad) {
-        // The trait gives no error path here: a failure is kept and reported by the next
-        // advance (which then finds the child gone or the files missing).
-        let first = self.child.is_none() && self.exchanges == 0;
-        let result = if first {
-            self.publish(&load, false).and_then(|_| self.start())
-        } else {
-            self.publish(&load, true)
-        };
-        if let Err(e) = result {
-            self.pending_error = Some(e);
+        // The trait gives no error path here: a failure is kept for the next advance.
+        if self.pending_error.is_none() {
+            if let Err(e) = self.answer_current(&load) {
+                self.pending_error = Some(e);
+            }
         }
-        self.last_load = load;
     }
     fn exchange_cost(&self) -> Vec<(&'static str, f64)> {
         let c = self.cost;
-        let mean = if c.count > 0 { c.wait_s / c.count as f64 } else { 0.0 };
-        let mut v = vec![
+        let per = |x: f64| if c.count > 0 { x / c.count as f64 } else { 0.0 };
+        vec![
             ("count", c.count as f64),
             ("wait_total_s", c.wait_s),
-            ("wait_mean_s", mean),
+            ("wait_mean_s", per(c.wait_s)),
             ("io_total_s", c.io_s),
-            (
-                "io_mean_s",
-                if c.count > 0 { c.io_s / c.count as f64 } else { 0.0 },
-            ),
-        ];
-        if let Mode::Coupled { interval } = self.mode {
-            v.push(("stalls_10s", c.stalls as f64));
-            v.push(("interval_dem_steps", interval as f64));
-            v.push(("force_lag_intervals", 1.0));
-        }
-        v
+            ("io_mean_s", per(c.io_s)),
+            ("stalls_10s", c.stalls as f64),
+            ("interval_dem_steps", self.interval as f64),
+            ("force_lag_intervals", 0.0),
+        ]
     }
     fn exchange_note(&self) -> Option<String> {
         Some(self.cost_line())
@@ -1035,11 +914,17 @@ mod tests {
     }
 
     #[test]
-    fn dump_tail_has_ids_and_17_digits() {
-        let t = dump_tail(Path::new("/o/particles.dump"), 5, 100);
-        assert!(t.contains("custom 5 /o/particles.dump id type x y z vx vy vz omegax omegay omegaz radius mass\n"), "{t}");
-        assert_eq!(t.matches("%.17g").count(), 11, "{t}");
-        assert!(t.contains("sort id"));
-        assert!(t.ends_with("run 100\n"));
+    fn a_pipe_opens_without_a_peer_and_carries_data() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("x0");
+        let mut a = make_pipe(&path).unwrap();
+        assert!(matches!(a.read(&mut [0u8; 8]), Err(e) if e.kind() == ErrorKind::WouldBlock));
+        // Another opener (as LIGGGHTS's ofstream) does not block either: we are a reader.
+        let mut b = std::fs::OpenOptions::new().write(true).open(&path).unwrap();
+        b.write_all(b"1\n0 0 0 \n").unwrap();
+        std::fs::rename(&path, dir.path().join("x1")).unwrap();
+        let mut got = [0u8; 16];
+        let n = a.read(&mut got).unwrap();
+        assert_eq!(&got[..n], b"1\n0 0 0 \n");
     }
 }
