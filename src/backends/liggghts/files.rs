@@ -29,8 +29,9 @@
 //!
 //! The forces of exchange k (computed from the particles of step kN) act during the N
 //! steps after it, as on the native and in-process sides: the deck creates the coupling
-//! fix at step 1 and resets the step to 0, so that LIGGGHTS exchanges at step 0 (during
-//! setup; it skips the step a couple/cfd fix is created on). Without a fluid the answers
+//! fix at a step after the run and resets the step to 0, so that LIGGGHTS exchanges at
+//! step 0 (during setup) and at every N-th step (it skips the step a couple/cfd fix is
+//! created on). Without a fluid the answers
 //! are zeros and N is the engine's sampling interval (1 when a metric observes every step).
 //!
 //! The child runs in its own process group (a Ctrl-C reaches fluidize only; LIGGGHTS traps
@@ -196,8 +197,9 @@ pub fn parse_rows(text: &str, scalar: bool) -> Option<Vec<Vec3>> {
 }
 
 /// The commands that replace the deck's final `run`: no atom sorting (the files carry no
-/// ids: rows stay in data-file order), the coupling fixes created at step 1 so that the
-/// first exchange happens at step 0 (setup), then the run.
+/// ids: rows stay in data-file order), the coupling fixes created at a step after the run
+/// (LIGGGHTS never exchanges on the step its couple/cfd fix was created on) so that the
+/// first exchange happens at step 0 (setup) and every N steps after it, then the run.
 pub fn coupled_tail(coupling_dir: &Path, interval: u64, steps: u64) -> String {
     let mut dir = coupling_dir.display().to_string();
     if !dir.ends_with('/') {
@@ -205,13 +207,14 @@ pub fn coupled_tail(coupling_dir: &Path, interval: u64, steps: u64) -> String {
     }
     format!(
         "atom_modify sort 0 0.0\n\
-         # created at step 1, so that it exchanges at step 0 (LIGGGHTS skips the step a\n\
-         # couple/cfd fix is created on): the first interval feels the initial forces\n\
-         reset_timestep 1\n\
+         # created after the run's last step, so that it exchanges at step 0 and every\n\
+         # {interval} steps (LIGGGHTS skips the step a couple/cfd fix is created on)\n\
+         reset_timestep {after}\n\
          fix fluidize_cfd all couple/cfd couple_every {interval} file {dir}\n\
          fix fluidize_force all couple/cfd/force/implicit\n\
          reset_timestep 0\n\
-         run {steps}\n"
+         run {steps}\n",
+        after = steps + 1
     )
 }
 
@@ -904,7 +907,7 @@ mod tests {
             lines,
             [
                 "atom_modify sort 0 0.0",
-                "reset_timestep 1",
+                "reset_timestep 2001",
                 "fix fluidize_cfd all couple/cfd couple_every 100 file /o/coupling/",
                 "fix fluidize_force all couple/cfd/force/implicit",
                 "reset_timestep 0",
