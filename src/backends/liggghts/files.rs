@@ -40,7 +40,7 @@
 //! check the process between polls and give up after [`ANSWER_TIMEOUT`]: a child that
 //! dies or stops answering is a clear error within milliseconds (dead) or that timeout.
 
-use super::{export::scene_steps, find_liggghts, write_deck, LiggghtsError, RunFailure};
+use super::{find_liggghts, write_deck, LiggghtsError, RunFailure};
 use crate::particles::{
     ContactDiagnostics, DemError, FluidLoad, ParticleId, ParticleSide, ParticleState,
 };
@@ -261,7 +261,8 @@ impl LiggghtsFiles {
     pub fn new(scene: &Scene, plan: &Plan, dir: &Path) -> Result<LiggghtsFiles, LiggghtsError> {
         let coupled = plan.coupling.is_some() && !plan.frozen;
         let (interval, total) = match (&plan.fluid, coupled) {
-            (Some(f), true) => (f.dem_steps_per_cfd, scene_steps(plan)),
+            // The engine advances N DEM steps per CFD step, for every CFD step.
+            (Some(f), true) => (f.dem_steps_per_cfd, f.steps * f.dem_steps_per_cfd),
             _ => {
                 let o = &plan.output;
                 let every = if plan.observe_every_step {
