@@ -31,7 +31,13 @@ pub struct BenchReport {
     /// Native throughput over LIGGGHTS's, per native thread count.
     pub ratio_to_liggghts: BTreeMap<String, f64>,
     pub liggghts: String,
+    /// The cost of one coupling exchange, LIGGGHTS in-process and through files, from
+    /// the same deck, apart from the DEM work (empty without LIGGGHTS).
+    pub exchange: Vec<crate::backends::liggghts::ExchangeRow>,
 }
+
+/// Exchanges the exchange rows time, and the DEM steps between two of them.
+pub const EXCHANGE_BENCH: (u64, u64) = (20, 10);
 
 /// Entry point of the subcommand; returns the exit code.
 pub fn main(
@@ -119,6 +125,18 @@ fn run(
             Err(e) => return Err((1, format!("LIGGGHTS: {e}"))),
         },
     };
+    let mut exchange = Vec::new();
+    if liggghts_status == "run" {
+        let (exchanges, interval) = EXCHANGE_BENCH;
+        exchange = crate::backends::liggghts::exchange_rows(
+            &scene0,
+            &plan,
+            &out.join("exchange"),
+            interval,
+            exchanges,
+        )
+        .map_err(|e| (1, format!("LIGGGHTS exchange: {}", crate::cli::chain(&e))))?;
+    }
     let mut ratio = BTreeMap::new();
     if let Some(l) = rows.iter().find(|r| r.side == "liggghts").cloned() {
         for r in rows.iter().filter(|r| r.side == "native") {
@@ -133,6 +151,7 @@ fn run(
         rows,
         ratio_to_liggghts: ratio,
         liggghts: liggghts_status,
+        exchange,
     };
     std::fs::create_dir_all(&out).map_err(|e| (1, format!("{}: {e}", out.display())))?;
     let json = serde_json::to_string_pretty(&report).map_err(|e| (1, e.to_string()))?;
@@ -178,5 +197,25 @@ fn print_report(r: &BenchReport) {
     }
     if r.ratio_to_liggghts.is_empty() {
         println!("LIGGGHTS: {}", r.liggghts);
+    }
+    if !r.exchange.is_empty() {
+        println!("coupling exchange (particles out, fluid forces in; DEM work excluded):");
+        println!(
+            "{:<16} {:>10} {:>10} {:>9} {:>14} {:>20} {:>10} {:>7}",
+            "side", "particles", "exchanges", "interval", "ms/exchange", "ms/exchange/1000 p", "ours ms", "stalls"
+        );
+        for e in &r.exchange {
+            println!(
+                "{:<16} {:>10} {:>10} {:>9} {:>14.3} {:>20.4} {:>10.3} {:>7}",
+                e.side,
+                e.particles,
+                e.exchanges,
+                e.interval,
+                e.ms_per_exchange,
+                e.ms_per_exchange_per_1000,
+                e.ours_ms_per_exchange,
+                e.stalls
+            );
+        }
     }
 }

@@ -214,8 +214,18 @@ impl LiggghtsLibrary {
     /// (when installed), opens LIGGGHTS in-process with its log and screen output in `dir`,
     /// feeds it the deck and runs `run 0` (forces at the initial state).
     pub fn new(scene: &Scene, plan: &Plan, dir: &Path) -> Result<LiggghtsLibrary, LibraryError> {
+        Self::with_coupling(scene, plan, dir, plan.coupling.is_some() && !plan.frozen)
+    }
+
+    /// As [`LiggghtsLibrary::new`], with the coupling fixes whether or not the scene has a
+    /// fluid (the benchmark measures the exchange of a scene without one).
+    pub fn with_coupling(
+        scene: &Scene,
+        plan: &Plan,
+        dir: &Path,
+        coupled: bool,
+    ) -> Result<LiggghtsLibrary, LibraryError> {
         let api = api()?;
-        let coupled = plan.coupling.is_some() && !plan.frozen;
         let deck = super::export_deck(scene, plan, dir)?;
         let script = std::fs::read_to_string(&deck.input).map_err(|source| LiggghtsError::Io {
             action: "reading",

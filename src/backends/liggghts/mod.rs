@@ -6,6 +6,7 @@
 
 mod bench_glue;
 pub mod deck;
+pub mod exchange_bench;
 pub mod export;
 pub mod files;
 pub mod library;
@@ -15,6 +16,7 @@ use std::path::PathBuf;
 
 pub use bench_glue::bench_row;
 pub use deck::{write_deck, DeckFiles, DATA_FILE, INPUT_FILE};
+pub use exchange_bench::{exchange_rows, ExchangeRow};
 pub use export::export_deck;
 pub use files::LiggghtsFiles;
 pub use library::{LibraryError, LiggghtsLibrary};
