@@ -6,6 +6,9 @@
 //!   and velocity-Verlet order, so only round-off separates them);
 //! - the restitution case with the Hertz model: the restitution within 1 %;
 //! - the settling sphere with the native fluid: the settling velocity within 1 %;
+//! - the packing case (shortened): the poured bed's solid fraction within 2 %;
+//! - the fluidized bed with the native fluid (shortened to 0.3 s): the mean pressure drop
+//!   within 5 % of native-native;
 //! - the exported deck runs in the stock `liggghts -in`; `fluidize compare` writes its table
 //!   and compare.json; a deck LIGGGHTS refuses comes back with LIGGGHTS's own message.
 //!
@@ -225,6 +228,75 @@ fn settling_sphere_with_liggghts_particles_agrees() {
     assert!(rel < 0.01, "terminal velocity native {vn} liggghts {vl}");
     assert!(vn > 0.1, "the sphere settles: {vn}");
     eprintln!("settling sphere: native {vn:.7} liggghts {vl:.7} ({rel:.2e})");
+}
+
+/// The packing case with 2,000 spheres poured from up to 0.1 m and 0.25 s (settled: the
+/// kinetic energy is down to 1e-7 J of the 0.02 J at impact), against the native DEM.
+#[test]
+fn packing_solid_fraction_agrees_within_two_percent() {
+    let Some(_serial) = liggghts_available("packing_solid_fraction_agrees_within_two_percent")
+    else {
+        return;
+    };
+    let scene = load(
+        "packing",
+        &[
+            "particles.0.count=2000",
+            "particles.0.region.max=[0.04,0.04,0.1]",
+            "scene.duration=0.25",
+            "output.vtk=false",
+            "output.csv=false",
+        ],
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let n = run(&scene, ParticleBackend::Native, &dir.path().join("native"));
+    let l = run(
+        &scene,
+        ParticleBackend::Liggghts(Box::new(scene.clone())),
+        &dir.path().join("liggghts"),
+    );
+    let (pn, pl) = (metric(&n, "solid_fraction"), metric(&l, "solid_fraction"));
+    let rel = (pn - pl).abs() / pn;
+    eprintln!("packing: solid fraction native {pn:.4}, liggghts {pl:.4} ({rel:.2e})");
+    // Both are poured random packings (0.55-0.64 between random loose and close packing).
+    for p in [pn, pl] {
+        assert!((0.55..0.64).contains(&p), "solid fraction {p}");
+    }
+    // Tolerance 2 % (issue 4): the two codes start from the same spheres but part ways at
+    // the first collisions (round-off grows chaotically), so the beds are two realisations
+    // of the same random packing; measured here 1.0 % apart at this size (0.6 % at 3,000
+    // spheres and 0.6 s), of the order of the scatter between realisations of a core of a
+    // few hundred spheres.
+    assert!(rel < 0.02, "solid fraction native {pn}, liggghts {pl} ({rel:e})");
+}
+
+/// The fluidized bed (9,240 beads in air at 2 U_mf) with the native fluid, 0.3 s instead
+/// of 1 s: fluidized from 0.2 s on, the pressure drop averaged over 0.15-0.3 s.
+#[test]
+fn fluidized_bed_pressure_drop_agrees_within_five_percent() {
+    let Some(_serial) = liggghts_available("fluidized_bed_pressure_drop_agrees_within_five_percent")
+    else {
+        return;
+    };
+    let scene = load(
+        "fluidized_bed",
+        &["scene.duration=0.3", "output.vtk=false", "output.csv=false"],
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let n = run(&scene, ParticleBackend::Native, &dir.path().join("native"));
+    let l = run(
+        &scene,
+        ParticleBackend::Liggghts(Box::new(scene.clone())),
+        &dir.path().join("liggghts"),
+    );
+    let (dn, dl) = (metric(&n, "pressure_drop"), metric(&l, "pressure_drop"));
+    let rel = (dn - dl).abs() / dn;
+    eprintln!("fluidized bed: mean pressure drop native {dn:.2} Pa, liggghts {dl:.2} Pa ({rel:.2e})");
+    // Tolerance 5 % (issue 4): the same fluid and coupling on both sides, the particles
+    // from different DEM codes that part ways chaotically: bubbling makes the instantaneous
+    // drop swing by about 10 %, and the two runs' bubbles are not in phase; the mean over
+    // 0.15 s is carried by the bed's weight on both, which is the same.
+    assert!(rel < 0.05, "pressure drop native {dn} Pa, liggghts {dl} Pa ({rel:e})");
 }
 
 #[test]
