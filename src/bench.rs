@@ -202,7 +202,14 @@ fn print_report(r: &BenchReport) {
         println!("coupling exchange (particles out, fluid forces in; DEM work excluded):");
         println!(
             "{:<16} {:>10} {:>10} {:>9} {:>14} {:>20} {:>10} {:>7}",
-            "side", "particles", "exchanges", "interval", "ms/exchange", "ms/exchange/1000 p", "ours ms", "stalls"
+            "side",
+            "particles",
+            "exchanges",
+            "interval",
+            "ms/exchange",
+            "ms/exchange/1000 p",
+            "ours ms",
+            "stalls"
         );
         for e in &r.exchange {
             println!(

@@ -267,14 +267,18 @@ fn packing_solid_fraction_agrees_within_two_percent() {
     // of the same random packing; measured here 1.0 % apart at this size (0.6 % at 3,000
     // spheres and 0.6 s), of the order of the scatter between realisations of a core of a
     // few hundred spheres.
-    assert!(rel < 0.02, "solid fraction native {pn}, liggghts {pl} ({rel:e})");
+    assert!(
+        rel < 0.02,
+        "solid fraction native {pn}, liggghts {pl} ({rel:e})"
+    );
 }
 
 /// The fluidized bed (9,240 beads in air at 2 U_mf) with the native fluid, 0.3 s instead
 /// of 1 s: fluidized from 0.2 s on, the pressure drop averaged over 0.15-0.3 s.
 #[test]
 fn fluidized_bed_pressure_drop_agrees_within_five_percent() {
-    let Some(_serial) = liggghts_available("fluidized_bed_pressure_drop_agrees_within_five_percent")
+    let Some(_serial) =
+        liggghts_available("fluidized_bed_pressure_drop_agrees_within_five_percent")
     else {
         return;
     };
@@ -291,12 +295,17 @@ fn fluidized_bed_pressure_drop_agrees_within_five_percent() {
     );
     let (dn, dl) = (metric(&n, "pressure_drop"), metric(&l, "pressure_drop"));
     let rel = (dn - dl).abs() / dn;
-    eprintln!("fluidized bed: mean pressure drop native {dn:.2} Pa, liggghts {dl:.2} Pa ({rel:.2e})");
+    eprintln!(
+        "fluidized bed: mean pressure drop native {dn:.2} Pa, liggghts {dl:.2} Pa ({rel:.2e})"
+    );
     // Tolerance 5 % (issue 4): the same fluid and coupling on both sides, the particles
     // from different DEM codes that part ways chaotically: bubbling makes the instantaneous
     // drop swing by about 10 %, and the two runs' bubbles are not in phase; the mean over
     // 0.15 s is carried by the bed's weight on both, which is the same.
-    assert!(rel < 0.05, "pressure drop native {dn} Pa, liggghts {dl} Pa ({rel:e})");
+    assert!(
+        rel < 0.05,
+        "pressure drop native {dn} Pa, liggghts {dl} Pa ({rel:e})"
+    );
 }
 
 #[test]

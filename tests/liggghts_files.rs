@@ -88,12 +88,16 @@ fn assert_exchange_reported(s: &Summary, exchanges: f64) {
     assert_eq!(e.get("stalls_10s"), Some(&0.0), "{e:?}");
     assert_eq!(e.get("force_lag_intervals"), Some(&0.0), "{e:?}");
     let (total, mean) = (e["wait_total_s"], e["wait_mean_s"]);
-    assert!((mean * exchanges - total).abs() <= 1e-9 * total.max(1.0), "{e:?}");
+    assert!(
+        (mean * exchanges - total).abs() <= 1e-9 * total.max(1.0),
+        "{e:?}"
+    );
 }
 
 #[test]
 fn restitution_through_files_matches_native_and_in_process() {
-    let Some(_serial) = liggghts_available("restitution_through_files_matches_native_and_in_process")
+    let Some(_serial) =
+        liggghts_available("restitution_through_files_matches_native_and_in_process")
     else {
         return;
     };
@@ -121,7 +125,11 @@ fn restitution_through_files_matches_native_and_in_process() {
     for other in [&n, &l] {
         for m in ["restitution", "impact_velocity"] {
             let (a, b) = (metric(&f, m), metric(other, m));
-            assert!(rel(a, b) < 2e-5, "{m}: files {a}, {} {b}", other.backends.particles);
+            assert!(
+                rel(a, b) < 2e-5,
+                "{m}: files {a}, {} {b}",
+                other.backends.particles
+            );
         }
         let (a, b) = (metric(&f, "contact_time"), metric(other, "contact_time"));
         assert!((a - b).abs() <= dt * 1.0001, "contact time: files {a}, {b}");
@@ -183,7 +191,8 @@ fn settling_sphere_through_files_matches_native_and_in_process() {
 
 #[test]
 fn a_killed_liggghts_is_a_clear_error_and_the_output_is_kept() {
-    let Some(_serial) = liggghts_available("a_killed_liggghts_is_a_clear_error_and_the_output_is_kept")
+    let Some(_serial) =
+        liggghts_available("a_killed_liggghts_is_a_clear_error_and_the_output_is_kept")
     else {
         return;
     };
@@ -213,7 +222,10 @@ fn a_killed_liggghts_is_a_clear_error_and_the_output_is_kept() {
         if let Some(status) = fluidize.try_wait().unwrap() {
             panic!("fluidize ended ({status}) before LIGGGHTS started");
         }
-        assert!(start.elapsed() < Duration::from_secs(30), "LIGGGHTS never started");
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "LIGGGHTS never started"
+        );
         std::thread::sleep(Duration::from_millis(20));
     }
     // Let it exchange for a while, then kill LIGGGHTS (not fluidize).
@@ -229,7 +241,10 @@ fn a_killed_liggghts_is_a_clear_error_and_the_output_is_kept() {
     let noticed = killed_at.elapsed();
     let stderr = String::from_utf8_lossy(&result.stderr);
     assert_eq!(result.status.code(), Some(1), "{stderr}");
-    assert!(noticed < Duration::from_secs(5), "noticed after {noticed:?}: {stderr}");
+    assert!(
+        noticed < Duration::from_secs(5),
+        "noticed after {noticed:?}: {stderr}"
+    );
     assert!(
         stderr.contains("LIGGGHTS exited while fluidize waited for"),
         "{stderr}"
@@ -248,7 +263,8 @@ fn a_killed_liggghts_is_a_clear_error_and_the_output_is_kept() {
 
 #[test]
 fn a_deck_liggghts_refuses_comes_back_with_its_error_line() {
-    let Some(_serial) = liggghts_available("a_deck_liggghts_refuses_comes_back_with_its_error_line")
+    let Some(_serial) =
+        liggghts_available("a_deck_liggghts_refuses_comes_back_with_its_error_line")
     else {
         return;
     };
@@ -265,7 +281,9 @@ fn a_deck_liggghts_refuses_comes_back_with_its_error_line() {
     let dir = tempfile::tempdir().unwrap();
     let start = Instant::now();
     let mut side = LiggghtsFiles::new(&scene, &plan, dir.path()).expect("the deck is written");
-    let err = side.advance(1).expect_err("LIGGGHTS accepted an atom outside the box");
+    let err = side
+        .advance(1)
+        .expect_err("LIGGGHTS accepted an atom outside the box");
     let msg = err.to_string();
     assert!(msg.contains("ERROR"), "{msg}");
     assert!(msg.contains("--particles liggghts-files"), "{msg}");

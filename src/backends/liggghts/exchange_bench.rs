@@ -37,7 +37,14 @@ pub struct ExchangeRow {
     pub stalls: u64,
 }
 
-fn row(side: &str, n: usize, exchanges: u64, interval: u64, seconds: f64, ours: f64) -> ExchangeRow {
+fn row(
+    side: &str,
+    n: usize,
+    exchanges: u64,
+    interval: u64,
+    seconds: f64,
+    ours: f64,
+) -> ExchangeRow {
     let ms = 1e3 * seconds / exchanges as f64;
     ExchangeRow {
         side: side.into(),
@@ -75,7 +82,9 @@ pub fn exchange_rows(
     };
     let mut rows = Vec::new();
 
-    eprintln!("exchange, in-process: {n} particles, {exchanges} exchanges every {interval} steps ...");
+    eprintln!(
+        "exchange, in-process: {n} particles, {exchanges} exchanges every {interval} steps ..."
+    );
     {
         let mut lib = LiggghtsLibrary::with_coupling(scene, plan, &dir.join("library"), true)
             .map_err(bench_error)?;
@@ -102,11 +111,13 @@ pub fn exchange_rows(
     }
     let cost = files.cost();
     drop(files);
-    let coupled_log = std::fs::read_to_string(files_dir.join(super::files::FILES_LOG))
-        .map_err(|e| LiggghtsError::Io {
-            action: "reading",
-            path: files_dir.join(super::files::FILES_LOG),
-            source: e,
+    let coupled_log =
+        std::fs::read_to_string(files_dir.join(super::files::FILES_LOG)).map_err(|e| {
+            LiggghtsError::Io {
+                action: "reading",
+                path: files_dir.join(super::files::FILES_LOG),
+                source: e,
+            }
         })?;
     let coupled = super::parse_log(&coupled_log).map_err(bench_error)?;
 
@@ -117,13 +128,12 @@ pub fn exchange_rows(
         path: base_dir.clone(),
         source: e,
     })?;
-    let script = std::fs::read_to_string(files_dir.join(FILES_INPUT)).map_err(|e| {
-        LiggghtsError::Io {
+    let script =
+        std::fs::read_to_string(files_dir.join(FILES_INPUT)).map_err(|e| LiggghtsError::Io {
             action: "reading",
             path: files_dir.join(FILES_INPUT),
             source: e,
-        }
-    })?;
+        })?;
     // Created at step 0 (no reset) and coupling every steps + 1: it never exchanges.
     let baseline_script = script
         .replace(

@@ -325,8 +325,8 @@ impl LiggghtsFiles {
                 _ => {}
             }
         }
-        let script = std::fs::read_to_string(&deck.input)
-            .map_err(|e| io_err("reading", &deck.input, e))?;
+        let script =
+            std::fs::read_to_string(&deck.input).map_err(|e| io_err("reading", &deck.input, e))?;
         // The deck ends with its `run`; the coupled run replaces it.
         let head = script
             .trim_end()
@@ -338,7 +338,10 @@ impl LiggghtsFiles {
         let head: String = head
             .lines()
             .map(|l| match l.strip_suffix(" bin") {
-                Some(h) if plan.initial.len() <= super::library::NSQ_LIMIT && l.starts_with("neighbor ") => {
+                Some(h)
+                    if plan.initial.len() <= super::library::NSQ_LIMIT
+                        && l.starts_with("neighbor ") =>
+                {
                     format!("{h} nsq\n")
                 }
                 _ => format!("{l}\n"),
@@ -427,8 +430,7 @@ impl LiggghtsFiles {
 
     /// Starts `liggghts -in in.files` in the side's directory.
     fn start(&mut self) -> Result<(), LiggghtsError> {
-        let out =
-            File::create(&self.screen).map_err(|e| io_err("creating", &self.screen, e))?;
+        let out = File::create(&self.screen).map_err(|e| io_err("creating", &self.screen, e))?;
         let err = out
             .try_clone()
             .map_err(|e| io_err("opening", &self.screen, e))?;
@@ -625,7 +627,13 @@ impl LiggghtsFiles {
                 let rows: Vec<Vec3> = match name {
                     "dragforce" => (0..n).map(|i| get(&load.explicit, i)).collect(),
                     "Ksl" => (0..n)
-                        .map(|i| [load.drag_coefficient.get(i).copied().unwrap_or(0.0), 0.0, 0.0])
+                        .map(|i| {
+                            [
+                                load.drag_coefficient.get(i).copied().unwrap_or(0.0),
+                                0.0,
+                                0.0,
+                            ]
+                        })
                         .collect(),
                     "uf" => (0..n).map(|i| get(&load.fluid_velocity, i)).collect(),
                     _ => vec![[0.0; 3]; n],
@@ -679,10 +687,8 @@ impl LiggghtsFiles {
                 Ok(Some(status)) => {
                     self.child = None;
                     if !status.success() {
-                        return Err(self.failure(
-                            status.to_string(),
-                            "LIGGGHTS failed at the end of its run",
-                        ));
+                        return Err(self
+                            .failure(status.to_string(), "LIGGGHTS failed at the end of its run"));
                     }
                 }
                 Ok(None) => self.pause(&mut polls, start, "LIGGGHTS to end its run")?,
@@ -700,7 +706,10 @@ impl LiggghtsFiles {
         if steps % self.interval != 0 {
             return Err(LiggghtsError::Unsupported {
                 what: format!("an advance of {steps} DEM steps"),
-                why: format!("this run exchanges with LIGGGHTS every {} steps", self.interval),
+                why: format!(
+                    "this run exchanges with LIGGGHTS every {} steps",
+                    self.interval
+                ),
             });
         }
         for _ in 0..steps / self.interval {
@@ -764,11 +773,15 @@ fn initial_state(plan: &Plan, density: &[f64]) -> ParticleState {
     let mut s = ParticleState::default();
     for i in 0..p.len() {
         let r = p.radius[i];
-        let rho = density.get(p.material[i] as usize).copied().unwrap_or(f64::NAN);
+        let rho = density
+            .get(p.material[i] as usize)
+            .copied()
+            .unwrap_or(f64::NAN);
         let m = rho * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
         s.id.push(ParticleId(i as u64));
         s.position.push(p.position[i]);
-        s.velocity.push(p.velocity.get(i).copied().unwrap_or_default());
+        s.velocity
+            .push(p.velocity.get(i).copied().unwrap_or_default());
         s.angular_velocity
             .push(p.angular_velocity.get(i).copied().unwrap_or_default());
         s.radius.push(r);
@@ -895,8 +908,14 @@ mod tests {
         let text = "# x\n2\n0.004999 0.004999 0.034999 \n1e-05 2 3 \n";
         let rows = parse_rows(text, false).unwrap();
         assert_eq!(rows[1], [1e-5, 2.0, 3.0]);
-        assert!(parse_rows("2\n0.1 0.2 0.3 \n", false).is_none(), "one row short");
-        assert!(parse_rows("1\n0.1 0.2 0.3", false).is_none(), "no final newline");
+        assert!(
+            parse_rows("2\n0.1 0.2 0.3 \n", false).is_none(),
+            "one row short"
+        );
+        assert!(
+            parse_rows("1\n0.1 0.2 0.3", false).is_none(),
+            "no final newline"
+        );
         assert!(parse_rows("x\n", false).is_none());
     }
 
