@@ -274,6 +274,12 @@ impl LiggghtsFiles {
                     }
                     g.max(1)
                 };
+                if every < o.sample_every && !plan.observe_every_step {
+                    eprintln!(
+                        "note: --particles liggghts-files exchanges every {every} DEM steps, not once per output interval ({} steps): the run's {} steps are not a whole number of intervals (LIGGGHTS exchanges at a fixed period); a scene.duration that is a multiple of output.interval avoids it",
+                        o.sample_every, plan.dem.steps
+                    );
+                }
                 (every, plan.dem.steps)
             }
         };
