@@ -21,5 +21,6 @@ pub mod output;
 pub mod particles;
 pub mod plan;
 pub mod scene;
+pub mod stability;
 pub mod study;
 pub mod vec3;

@@ -86,27 +86,59 @@ pub struct FluidLoad {
 #[derive(Debug, thiserror::Error)]
 pub enum DemError {
     #[error(
-        "particle {id} at t = {time:.6e} s has a non-finite {quantity}; the DEM step {dt:.3e} s is probably too large for the contact stiffness: lower dem.time_step or dem.auto_fraction"
+        "particle {id} at {} m, t = {time:.6e} s, has a non-finite {quantity}; the DEM step {dt:.3e} s is probably too large for the contact stiffness: lower dem.time_step or dem.auto_fraction",
+        fmt_position(position)
     )]
     NonFinite {
         id: u64,
+        position: Vec3,
         time: f64,
         quantity: &'static str,
         dt: f64,
     },
     #[error(
-        "particle {a} and {with} overlap by {overlap_fraction:.3} of the smaller radius at t = {time:.6e} s (limit {limit:.2}); the step is too large or the particles are too soft: lower dem.time_step or raise youngs_modulus"
+        "particle {a} at {} m and {with} overlap by {overlap_fraction:.3} of the smaller radius at t = {time:.6e} s (limit {limit:.2}); the step is too large or the particles are too soft: lower dem.time_step or raise youngs_modulus",
+        fmt_position(position)
     )]
     ExcessiveOverlap {
         a: u64,
+        position: Vec3,
         /// `particle ID` or `wall `LABEL``.
         with: String,
         overlap_fraction: f64,
         limit: f64,
         time: f64,
     },
+    #[error(
+        "particle {id} at {} m moves at {speed:.4e} m/s at t = {time:.6e} s, beyond the speed bound {limit:.4e} m/s ({source_detail}); the integration is diverging: lower dem.time_step (now {dt:.3e} s) or dem.auto_fraction, or check the initial overlaps and velocities",
+        fmt_position(position)
+    )]
+    SpeedBound {
+        id: u64,
+        position: Vec3,
+        speed: f64,
+        limit: f64,
+        source_detail: String,
+        time: f64,
+        dt: f64,
+    },
+    #[error(
+        "particle {id} left the domain through the open face {face} at {} m, t = {time:.6e} s, and domain.on_exit = \"error\"; set domain.on_exit = \"remove\" to remove and count such particles, or close the face",
+        fmt_position(position)
+    )]
+    LeftDomain {
+        id: u64,
+        position: Vec3,
+        face: &'static str,
+        time: f64,
+    },
     #[error("checkpoint: {0}")]
     Checkpoint(String),
+}
+
+/// `(x, y, z)` with four significant digits.
+pub fn fmt_position(x: &Vec3) -> String {
+    format!("({:.4e}, {:.4e}, {:.4e})", x[0], x[1], x[2])
 }
 
 /// One particle side, driven by the engine (it never calls the engine).

@@ -17,7 +17,7 @@ use std::path::{Path, PathBuf};
 
 pub use error::SceneError;
 pub use names::{
-    ContactModel, DiameterDistributionKind, FaceKind, MetricName, Placement, RollingModel,
+    ContactModel, DiameterDistributionKind, FaceKind, MetricName, OnExit, Placement, RollingModel,
 };
 
 /// Three components of a vector in SI units.
@@ -96,6 +96,10 @@ pub struct Domain {
     /// Default: the first material in alphabetical order.
     #[serde(default)]
     pub wall_material: Option<String>,
+    /// What happens to a particle leaving through an open face: `remove` (default: removed
+    /// and counted) or `error` (the run stops, naming the particle).
+    #[serde(default)]
+    pub on_exit: OnExit,
 }
 
 /// The kind of each box face. Default: all walls. Periodic faces come in pairs.

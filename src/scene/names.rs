@@ -203,4 +203,14 @@ named_enum!(
     }
 );
 
+named_enum!(
+    /// What happens to a particle that leaves the domain through an open face.
+    OnExit, "on_exit action", default = Remove, {
+        /// It is removed and counted (summary.json `removed_particles`).
+        Remove => "remove",
+        /// The run stops with an error naming the particle, its position and the face.
+        Error => "error",
+    }
+);
+
 pub(crate) use named_enum;

@@ -432,6 +432,7 @@ impl LiggghtsLibrary {
         }) {
             return Err(DemError::NonFinite {
                 id: s.id[k].0,
+                position: s.position[k],
                 time: self.time(),
                 quantity: "position or velocity",
                 dt: self.dt,

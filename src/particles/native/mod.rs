@@ -94,6 +94,11 @@ struct Config {
     domain_max: Vec3,
     skin: f64,
     threads: usize,
+    /// The plan's speed bound, m/s, and where it comes from ([`crate::stability`]).
+    speed_bound: f64,
+    speed_source: String,
+    /// Stop (instead of removing) when a particle leaves through an open face.
+    exit_is_error: bool,
 }
 
 /// The native DEM side.
@@ -185,6 +190,9 @@ impl NativeDem {
             domain_max: plan.domain_max,
             skin: plan.dem.skin,
             threads: plan.dem.threads.max(1),
+            speed_bound: plan.stability.speed.value,
+            speed_source: plan.stability.speed.detail.clone(),
+            exit_is_error: plan.on_exit == crate::scene::OnExit::Error,
         };
         let inv_mass = mass.iter().map(|m| 1.0 / m).collect();
         let inv_inertia = inertia.iter().map(|i| 1.0 / i).collect();
@@ -393,7 +401,7 @@ impl NativeDem {
             t = self.clock.record(Stage::Rotation, t);
         }
         if self.cfg.any_open {
-            self.remove_escaped();
+            self.remove_escaped()?;
             t = self.clock.record(Stage::OpenFaces, t);
         }
 
@@ -409,7 +417,24 @@ impl NativeDem {
                 &self.inv_inertia,
                 half,
             );
-            self.clock.record(Stage::Rotation, t);
+            t = self.clock.record(Stage::Rotation, t);
+        }
+        // Every step: a diverging integration is caught at the step it crosses the bound.
+        let check = crate::stability::first_too_fast(&self.state, self.cfg.speed_bound);
+        self.clock.record(Stage::Integrate, t);
+        if let Some((i, speed)) = check {
+            if !speed.is_finite() || !self.state.position[i].iter().all(|x| x.is_finite()) {
+                return Err(self.non_finite(i, "velocity"));
+            }
+            return Err(DemError::SpeedBound {
+                id: self.state.id[i].0,
+                position: self.state.position[i],
+                speed,
+                limit: self.cfg.speed_bound,
+                source_detail: self.cfg.speed_source.clone(),
+                time: self.time(),
+                dt: self.cfg.dt,
+            });
         }
         Ok(())
     }
@@ -468,6 +493,7 @@ impl NativeDem {
             };
             return Err(DemError::ExcessiveOverlap {
                 a: self.state.id[a as usize].0,
+                position: self.state.position[a as usize],
                 with,
                 overlap_fraction: stats.worst_overlap,
                 limit: OVERLAP_LIMIT,
@@ -480,6 +506,7 @@ impl NativeDem {
     fn non_finite(&self, i: usize, quantity: &'static str) -> DemError {
         DemError::NonFinite {
             id: self.state.id[i].0,
+            position: self.state.position[i],
             time: self.time(),
             quantity,
             dt: self.cfg.dt,
@@ -700,7 +727,7 @@ impl NativeDem {
 
     /// Removes particles whose centre left through an open face, keeping the order of the
     /// others and their contact histories.
-    fn remove_escaped(&mut self) {
+    fn remove_escaped(&mut self) -> Result<(), DemError> {
         let (lo, hi, open) = (self.cfg.domain_min, self.cfg.domain_max, self.cfg.open);
         let gone: Vec<bool> = self
             .state
@@ -710,7 +737,31 @@ impl NativeDem {
             .collect();
         let count = gone.iter().filter(|g| **g).count();
         if count == 0 {
-            return;
+            return Ok(());
+        }
+        if self.cfg.exit_is_error {
+            const FACES: [[&str; 2]; 3] =
+                [["x_min", "x_max"], ["y_min", "y_max"], ["z_min", "z_max"]];
+            let i = gone.iter().position(|g| *g).unwrap_or(0);
+            let x = self.state.position[i];
+            let face = (0..3)
+                .flat_map(|k| [(k, 0), (k, 1)])
+                .find(|&(k, side)| {
+                    open[k][side]
+                        && if side == 0 {
+                            x[k] < lo[k]
+                        } else {
+                            x[k] > hi[k]
+                        }
+                })
+                .map(|(k, side)| FACES[k][side])
+                .unwrap_or("?");
+            return Err(DemError::LeftDomain {
+                id: self.state.id[i].0,
+                position: x,
+                face,
+                time: self.time(),
+            });
         }
         self.removed += count as u64;
         let n = gone.len();
@@ -784,6 +835,7 @@ impl NativeDem {
             .position(|i| i.0 == 0)
             .unwrap_or(usize::MAX);
         self.buffers.clear();
+        Ok(())
     }
 
     /// Saves the complete state (bit-exact restart) into a checkpoint.
