@@ -4,6 +4,7 @@
 //! concrete solver's internals beyond construction.
 
 mod coupler;
+pub mod failure;
 pub use coupler::{Coupler, CouplingLosses, COUPLING_STAGES};
 
 use crate::backends::liggghts::{LibraryError, LiggghtsLibrary};
@@ -20,6 +21,7 @@ use crate::particles::native::NativeDem;
 use crate::particles::{DemError, ParticleSide};
 use crate::plan::Plan;
 use crate::scene::Scene;
+use crate::stability::{Failure, RunChecks};
 use crate::vec3;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -127,6 +129,12 @@ pub enum RunError {
     /// An option the chosen side cannot honour. Exit code 2.
     #[error("{0}")]
     Unsupported(String),
+    /// The engine's own checks between steps found the run diverging. Exit code 1.
+    #[error("{} (output so far kept in {})", failure.message, out_dir.display())]
+    Unstable {
+        failure: Box<Failure>,
+        out_dir: PathBuf,
+    },
     #[error("{source} (output so far kept in {})", out_dir.display())]
     Fluid {
         #[source]
@@ -251,6 +259,11 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
     let stop_at = opts.stop_after_steps.unwrap_or(total).min(total);
     let every = plan.output.sample_every;
     let mut failure: Option<DemError> = None;
+    let mut diagnosis: Option<Failure> = None;
+    let mut checks = RunChecks::default();
+    checks.particles(dem_box.side().state());
+    // The state at the last sample, kept for the checkpoint written if the run fails.
+    let mut last_good = good_state(&dem_box, &observer)?;
     while dem_box.side().steps_done() < stop_at {
         let done = dem_box.side().steps_done();
         let to_sample = every - done % every;
@@ -263,8 +276,18 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
             chunk = 1;
         }
         if let Err(e) = dem_box.side_mut().advance(chunk) {
+            diagnosis = Some(failure::of_dem(&e, plan));
             failure = Some(e);
             break;
+        }
+        checks.particles(dem_box.side().state());
+        if !matches!(dem_box, Dem::Native(_)) {
+            // The native DEM checks every step itself; other sides are checked here.
+            let s = dem_box.side();
+            if let Some(f) = failure::check_particles(s.state(), plan, s.time()) {
+                diagnosis = Some(f);
+                break;
+            }
         }
         let done = dem_box.side().steps_done();
         observer.observe(
@@ -276,6 +299,7 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
         if done % every == 0 || done == total {
             sample(dem_box.side(), plan, out, &mut series, &mut pvd)?;
             progress.update(dem_box.side().time(), done);
+            last_good = good_state(&dem_box, &observer)?;
         }
         if plan.output.checkpoint_every > 0
             && done % plan.output.checkpoint_every == 0
@@ -287,11 +311,39 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
         }
     }
     progress.finish();
-    if let Some(e) = failure {
-        // Keep what was written; the state itself is not trustworthy, so no checkpoint
-        // replaces the last good one.
-        warnings.push(format!("run stopped: {e}"));
-        let summary = summarise(
+    if let Some(mut diagnosis) = diagnosis {
+        // Keep what was written; the state at the failure is not trustworthy, so the
+        // checkpoint holds the last good sample.
+        warnings.push(format!("run stopped: {}", diagnosis.message));
+        let (file, contents) = match &dem_box {
+            Dem::Native(_) => (
+                CHECKPOINT_FILE,
+                format!(
+                    "the native DEM's complete state at the last good sample, t = {:.6e} s (restartable with --restart)",
+                    last_good.1
+                ),
+            ),
+            _ => (
+                failure::FAILURE_CHECKPOINT_FILE,
+                format!(
+                    "the particles (state.*: id, position, velocity, angular velocity, radius, mass) at the last good sample, t = {:.6e} s",
+                    last_good.1
+                ),
+            ),
+        };
+        last_good.0.write(&out.join(file))?;
+        diagnosis.checkpoint = Some(file.into());
+        diagnosis.checkpoint_contents = Some(contents);
+        if plan.output.csv && series.is_some() {
+            drop(series.take());
+            // Best effort: a plot of the rows so far (none, if it failed at once).
+            let _ = plot::plot_time_series(
+                &out.join(TIME_SERIES_FILE),
+                &out.join(TIME_SERIES_PLOT),
+                &format!("{}: time series (run failed)", plan.name),
+            );
+        }
+        let mut summary = summarise(
             plan,
             dem_box.side(),
             dem_box.name(),
@@ -299,8 +351,14 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
             wall,
             warnings,
         );
+        summary.status = "failed".into();
+        summary.failure = Some(diagnosis.clone());
+        summary.checks = checks;
         summary.write(&out.join(SUMMARY_FILE))?;
-        return Err(dem_err(e));
+        return Err(match failure {
+            Some(e) => dem_err(e),
+            None => failure::unstable(diagnosis, out),
+        });
     }
     if let Dem::Native(native) = &dem_box {
         write_checkpoint(native, &observer, out)?;
@@ -312,7 +370,7 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
             &format!("{}: time series", plan.name),
         )?;
     }
-    let summary = summarise(
+    let mut summary = summarise(
         plan,
         dem_box.side(),
         dem_box.name(),
@@ -320,8 +378,28 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
         wall,
         warnings,
     );
+    summary.checks = checks;
     summary.write(&out.join(SUMMARY_FILE))?;
     Ok(summary)
+}
+
+/// The state kept for a failure's checkpoint, with its time: the native DEM's restartable
+/// checkpoint (with the observer), or any side's particle arrays.
+fn good_state(dem: &Dem, observer: &Observer) -> Result<(Checkpoint, f64), RunError> {
+    let mut cp = Checkpoint::new();
+    let t = dem.side().time();
+    match dem {
+        Dem::Native(native) => {
+            native.save(&mut cp);
+            let json = serde_json::to_value(observer).map_err(|e| RunError::Restart {
+                path: PathBuf::from(CHECKPOINT_FILE),
+                reason: e.to_string(),
+            })?;
+            cp.put_json("engine.observer", &json);
+        }
+        _ => failure::put_state(&mut cp, dem.side().state(), t),
+    }
+    Ok((cp, t))
 }
 
 fn summarise(
@@ -367,6 +445,9 @@ fn summarise(
         stage_calls,
         warnings,
         removed_particles: dem.removed(),
+        status: "completed".into(),
+        failure: None,
+        checks: RunChecks::default(),
     }
 }
 
@@ -545,6 +626,23 @@ fn run_coupled(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
     let mut dp_count = 0u64;
     let mut last_report: crate::fluid::FluidStepReport;
     let mut failure: Option<RunError> = None;
+    let mut diagnosis: Option<Failure> = None;
+    let mut checks = RunChecks::default();
+    let coupled_good = |dem: &Option<Dem>, fluid: &NativeFluid, coupler: &Option<Coupler>| {
+        let mut cp = Checkpoint::new();
+        if let Some(d) = dem {
+            failure::put_state(&mut cp, d.side().state(), fluid.time());
+        }
+        cp.put_f64("fluid.time", &[fluid.time()]);
+        cp.put_f64("fluid.velocity", &vec3::flatten(fluid.velocity()));
+        cp.put_f64("fluid.pressure", fluid.pressure());
+        if let Some(c) = coupler {
+            cp.put_f64("coupling.void_fraction", &c.eps);
+        }
+        (cp, fluid.time())
+    };
+    let mut last_good = coupled_good(&dem, &fluid, &coupler);
+    let mut dp_samples: Vec<f64> = Vec::new();
     let average_from = total / 2;
     for step in 0..total {
         let result = match (&mut coupler, &dem) {
@@ -563,22 +661,47 @@ fn run_coupled(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
                 last_report = report;
             }
             Err(e) => {
+                diagnosis = Some(failure::of_fluid(&e, plan, &grid));
                 failure = Some(fluid_err(e));
                 break;
             }
+        }
+        if let Some(c) = &coupler {
+            let exchange = c.last_exchange_imbalance;
+            checks.coupling(
+                &c.eps,
+                c.last_volume_imbalance,
+                (!exchange.is_nan()).then_some(exchange),
+            );
         }
         // The particles advance with the fluid forces of this coupling step (so that the
         // first interval already feels the fluid).
         if let (Some(d), false) = (dem.as_mut(), plan.frozen) {
             if let Err(e) = d.side_mut().advance(fplan.dem_steps_per_cfd) {
+                diagnosis = Some(failure::of_dem(&e, plan));
                 failure = Some(dem_err(e));
                 break;
+            }
+        }
+        checks.fluid(fluid.velocity());
+        if let Some(f) = failure::check_fluid(fluid.velocity(), &grid, plan, fluid.time()) {
+            diagnosis = Some(f);
+            break;
+        }
+        if let Some(d) = &dem {
+            checks.particles(d.side().state());
+            if !matches!(d, Dem::Native(_)) {
+                if let Some(f) = failure::check_particles(d.side().state(), plan, fluid.time()) {
+                    diagnosis = Some(f);
+                    break;
+                }
             }
         }
         let dp = pressure_drop(&fluid, density, plan.gravity);
         if step >= average_from {
             dp_sum += dp;
             dp_count += 1;
+            dp_samples.push(dp);
         }
         if let Some(d) = &dem {
             observer.observe(
@@ -668,6 +791,7 @@ fn run_coupled(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
                 p.add(fluid.time(), &name)?;
             }
             progress.update(fluid.time(), done);
+            last_good = coupled_good(&dem, &fluid, &coupler);
         }
     }
     progress.finish();
@@ -680,6 +804,17 @@ fn run_coupled(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
         dp_sum / dp_count as f64
     };
     coupled.insert("pressure_drop".to_string(), dp_mean);
+    // Its fluctuation: the standard deviation over the same averaging window (the second
+    // half of the run, every CFD step).
+    if !plan.frozen && dp_samples.len() > 1 {
+        let n = dp_samples.len() as f64;
+        let var = dp_samples
+            .iter()
+            .map(|p| (p - dp_mean) * (p - dp_mean))
+            .sum::<f64>()
+            / (n - 1.0);
+        coupled.insert("pressure_drop_std".to_string(), var.sqrt());
+    }
     let area = (grid.max[0] - grid.min[0]) * (grid.max[1] - grid.min[1]);
     let g = vec3::norm(plan.gravity);
     if let Some(d) = &dem {
@@ -747,8 +882,30 @@ fn run_coupled(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
             ));
         }
     }
-    if let Some(e) = &failure {
-        warnings.push(format!("run stopped: {e}"));
+    if let Some(d) = &mut diagnosis {
+        warnings.push(format!("run stopped: {}", d.message));
+        let contents = format!(
+            "the last good sample, t = {:.6e} s: {}the fluid (fluid.velocity, fluid.pressure{}); for inspection (a coupled run cannot be restarted in this version)",
+            last_good.1,
+            if dem.is_some() {
+                "the particles (state.*: id, position, velocity, angular velocity, radius, mass) and "
+            } else {
+                ""
+            },
+            if coupler.is_some() {
+                ", coupling.void_fraction"
+            } else {
+                ""
+            }
+        );
+        last_good
+            .0
+            .write(&out.join(failure::FAILURE_CHECKPOINT_FILE))?;
+        d.checkpoint = Some(failure::FAILURE_CHECKPOINT_FILE.into());
+        d.checkpoint_contents = Some(contents);
+        if failure.is_none() {
+            failure = Some(failure::unstable(d.clone(), out));
+        }
     }
     let mut timing_s: BTreeMap<String, f64> = BTreeMap::new();
     let mut stage_calls: BTreeMap<String, u64> = BTreeMap::new();
@@ -809,9 +966,26 @@ fn run_coupled(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
         stage_calls,
         warnings,
         removed_particles: dem.as_ref().map(|d| d.side().removed()).unwrap_or(0),
+        status: if diagnosis.is_some() {
+            "failed"
+        } else {
+            "completed"
+        }
+        .into(),
+        failure: diagnosis,
+        checks,
     };
     summary.write(&out.join(SUMMARY_FILE))?;
     if let Some(e) = failure {
+        if plan.output.csv {
+            drop(series.take());
+            // Best effort: a plot of the rows so far (none, if it failed at once).
+            let _ = plot::plot_time_series(
+                &out.join(TIME_SERIES_FILE),
+                &out.join(TIME_SERIES_PLOT),
+                &format!("{}: time series (run failed)", plan.name),
+            );
+        }
         return Err(e);
     }
     if plan.output.csv {

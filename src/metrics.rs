@@ -159,6 +159,7 @@ impl Observer {
                 MetricName::ParticleDiameter => sauter_diameter(s),
                 // Measured on the fluid by the coupled engine.
                 MetricName::PressureDrop
+                | MetricName::PressureDropStd
                 | MetricName::BuoyantWeightPerArea
                 | MetricName::VoidFractionMean
                 | MetricName::SuperficialVelocity

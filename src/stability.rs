@@ -90,10 +90,10 @@ pub fn speed_bound(s: &SpeedScales) -> SpeedBound {
         ),
     ];
     let (source, scale) =
-        terms
-            .iter()
-            .copied()
-            .fold(("none", 0.0), |best, t| if t.1 > best.1 { t } else { best });
+        terms.iter().copied().fold(
+            ("none", 0.0),
+            |best, t| if t.1 >= best.1 { t } else { best },
+        );
     // A scene with nothing moving at all (no gravity, no inflow, at rest): 1 mm/s.
     let (source, scale) = if scale > 0.0 {
         (source, scale)
@@ -137,8 +137,9 @@ pub fn first_too_fast(s: &ParticleState, bound: f64) -> Option<(usize, f64)> {
     let b2 = bound * bound;
     s.velocity.iter().enumerate().find_map(|(i, v)| {
         let v2 = vec3::dot(*v, *v);
-        // `!(v2 <= b2)` also catches NaN.
-        (!(v2 <= b2) || !s.position[i].iter().all(|x| x.is_finite())).then(|| (i, v2.sqrt()))
+        // A NaN speed is not within the bound either.
+        let within = v2 <= b2 && s.position[i].iter().all(|x| x.is_finite());
+        (!within).then(|| (i, v2.sqrt()))
     })
 }
 
@@ -147,7 +148,8 @@ pub fn first_fast_cell(velocity: &[Vec3], bound: f64) -> Option<(usize, f64)> {
     let b2 = bound * bound;
     velocity.iter().enumerate().find_map(|(c, u)| {
         let u2 = vec3::dot(*u, *u);
-        (!(u2 <= b2)).then(|| (c, u2.sqrt()))
+        let within = u2 <= b2;
+        (!within).then(|| (c, u2.sqrt()))
     })
 }
 

@@ -72,6 +72,10 @@ pub struct Coupler {
     zeros: Vec<f64>,
     zero_vectors: Vec<Vec3>,
     pub losses: CouplingLosses,
+    /// The last step's balances ([`crate::stability`]): void-fraction volume and momentum
+    /// exchange (NaN before the first step, and the exchange without two-way coupling).
+    pub last_volume_imbalance: f64,
+    pub last_exchange_imbalance: f64,
     /// Seconds per coupling stage.
     pub seconds: [f64; 5],
     first: bool,
@@ -288,6 +292,8 @@ impl Coupler {
             zeros: vec![0.0; cells],
             zero_vectors: vec![[0.0; 3]; cells],
             losses: CouplingLosses::default(),
+            last_volume_imbalance: f64::NAN,
+            last_exchange_imbalance: f64::NAN,
             seconds: [0.0; 5],
             first: true,
         }
@@ -321,6 +327,13 @@ impl Coupler {
         );
         self.losses.volume_clamped += clamp.volume_lost;
         self.losses.cells_clamped += clamp.cells_clamped as u64;
+        self.last_volume_imbalance = crate::stability::volume_imbalance(
+            grid,
+            &self.eps,
+            &s.radius,
+            clamp.volume_lost,
+            self.solid.report.volume_outside,
+        );
         let total: f64 = s
             .radius
             .iter()
@@ -495,6 +508,15 @@ impl Coupler {
                 },
                 &mut self.fields,
             );
+            // What the fields put on the fluid against what the particles were given.
+            let on_fluid = crate::stability::force_on_fluid(&grid, &self.fields, fluid.velocity());
+            let mut on_particles = [0.0; 3];
+            for i in 0..n {
+                let drag = vec3::scale(vec3::sub(self.uf[i], s.velocity[i]), self.k_p[i]);
+                vec3::add_assign(&mut on_particles, vec3::add(drag, self.exchange_other[i]));
+            }
+            self.last_exchange_imbalance =
+                crate::stability::exchange_imbalance(on_fluid, on_particles);
             t = lap(&mut self.seconds[3], t);
             fluid.advance(
                 dt,

@@ -59,6 +59,19 @@ pub struct Summary {
     /// Particles removed through open faces.
     #[serde(default)]
     pub removed_particles: u64,
+    /// `completed`, or `failed` (then `failure` says why, where and what to change).
+    #[serde(default = "completed")]
+    pub status: String,
+    /// The diagnosis of a failed run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub failure: Option<crate::stability::Failure>,
+    /// What the engine checked as the run went (extremes and balances).
+    #[serde(default)]
+    pub checks: crate::stability::RunChecks,
+}
+
+fn completed() -> String {
+    "completed".into()
 }
 
 impl Summary {
@@ -148,6 +161,18 @@ mod tests {
             stage_calls: [("contact".to_string(), 50_000)].into(),
             warnings: vec!["clamped void fraction 3 times".into()],
             removed_particles: 2,
+            status: "completed".into(),
+            failure: None,
+            checks: crate::stability::RunChecks {
+                steps: 500,
+                kinetic_energy_max: 1e-6,
+                particle_speed_max: 0.1,
+                fluid_speed_max: 0.2,
+                void_fraction_min: 0.4,
+                void_fraction_max: 1.0,
+                volume_imbalance_max: 1e-15,
+                exchange_imbalance_max: 1e-14,
+            },
         }
     }
 

@@ -172,6 +172,9 @@ named_enum!(
         /// Pressure drop over the bed (fixed bed: at the end; fluidized: averaged over the
         /// second half of the run), hydrostatic part of the fluid removed, Pa.
         PressureDrop => "pressure_drop",
+        /// Its fluctuation: the standard deviation of the pressure drop over the same
+        /// averaging window (every CFD step of the second half of the run), Pa.
+        PressureDropStd => "pressure_drop_std",
         /// Buoyant weight of the particles per unit cross-section, N (rho_p - rho) g V_p / A, Pa.
         BuoyantWeightPerArea => "buoyant_weight_per_area",
         /// Mean void fraction of the cells inside the bed.
