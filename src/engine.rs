@@ -280,6 +280,7 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
             failure = Some(e);
             break;
         }
+        checks.step();
         checks.particles(dem_box.side().state());
         if !matches!(dem_box, Dem::Native(_)) {
             // The native DEM checks every step itself; other sides are checked here.
@@ -683,6 +684,7 @@ fn run_coupled(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
                 break;
             }
         }
+        checks.step();
         checks.fluid(fluid.velocity());
         if let Some(f) = failure::check_fluid(fluid.velocity(), &grid, plan, fluid.time()) {
             diagnosis = Some(f);

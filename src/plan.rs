@@ -665,7 +665,12 @@ fn dem_plan(
         AutoOr::Value(dt) => dt,
     };
     let fraction = dt / smallest.value;
-    if fraction > MAX_STEP_FRACTION * (1.0 + 1e-12) {
+    if fraction > MAX_STEP_FRACTION * (1.0 + 1e-12) && scene.dem.allow_unstable_step {
+        warnings.push(format!(
+            "dem.time_step = {dt:.4e} s is {fraction:.3} of the {} ({:.4e} s), above the stable {MAX_STEP_FRACTION:.2}, run anyway because dem.allow_unstable_step = true: the run-time checks will stop it if it diverges",
+            smallest.name, smallest.value
+        ));
+    } else if fraction > MAX_STEP_FRACTION * (1.0 + 1e-12) {
         return Err(PlanError::StepTooLarge {
             file: scene.source.clone(),
             dt,
@@ -677,7 +682,9 @@ fn dem_plan(
             allowed: MAX_STEP_FRACTION * smallest.value,
         });
     }
-    if fraction > WARN_STEP_FRACTION * (1.0 + 1e-12) {
+    if fraction > WARN_STEP_FRACTION * (1.0 + 1e-12)
+        && fraction <= MAX_STEP_FRACTION * (1.0 + 1e-12)
+    {
         warnings.push(format!(
                 "dem.time_step = {dt:.4e} s is {fraction:.3} of the {} ({:.4e} s): stable, but contacts are resolved by few steps; {:.2} or less is usual",
                 smallest.name, smallest.value, WARN_STEP_FRACTION

@@ -262,15 +262,14 @@ fn worse_min(acc: f64, x: f64) -> f64 {
 }
 
 impl RunChecks {
+    /// Counts a checked step (or chunk of DEM steps).
+    pub fn step(&mut self) {
+        self.steps += 1;
+    }
     /// Records the particles after a step.
     pub fn particles(&mut self, s: &ParticleState) {
-        self.steps += 1;
         let ke = crate::metrics::kinetic_energy(s);
-        self.kinetic_energy_max = if self.steps == 1 {
-            ke
-        } else {
-            worse_max(self.kinetic_energy_max, ke)
-        };
+        self.kinetic_energy_max = worse_max(self.kinetic_energy_max, ke);
         let v = s
             .velocity
             .iter()

@@ -416,6 +416,10 @@ pub struct DemSpec {
     /// Default false.
     #[serde(default)]
     pub frozen: bool,
+    /// Run a `time_step` above the stable limit anyway (the plan warns instead of refusing;
+    /// the run-time checks then stop a diverging run with a diagnosis). Default false.
+    #[serde(default)]
+    pub allow_unstable_step: bool,
 }
 
 fn default_auto_fraction() -> f64 {
@@ -437,6 +441,7 @@ impl Default for DemSpec {
             skin: default_skin(),
             threads: default_threads(),
             frozen: false,
+            allow_unstable_step: false,
         }
     }
 }
