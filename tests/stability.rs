@@ -416,9 +416,7 @@ fn tiny_particles_refuse_an_explicit_exchange() {
         "interval = 100\nexchange = \"explicit\"\n",
     );
     let (_dir, plan) = plan_of(&toml);
-    let e = plan
-        .err()
-        .expect("the plan must refuse the explicit exchange");
+    let e = plan.expect_err("the plan must refuse the explicit exchange");
     assert!(
         e.contains("coupling.exchange") && e.contains("diverges") && e.contains("implicit"),
         "{e}"
@@ -602,7 +600,7 @@ fn particles_leaving_through_an_outlet_are_removed_and_counted() {
 #[test]
 fn particles_leaving_through_an_outlet_stop_the_run_when_the_scene_says_error() {
     let r = run(&outlet("error"));
-    let e = r.result.as_ref().err().expect("the run must stop");
+    let e = r.result.as_ref().expect_err("the run must stop");
     assert!(e.contains("left the domain") && e.contains("z_min"), "{e}");
     let s = Summary::read(&r.out().join(engine::SUMMARY_FILE)).unwrap();
     assert_eq!(s.status, "failed");
@@ -735,7 +733,7 @@ interval = 0.002
 }
 
 fn assert_diagnosed(r: &Ran) -> Summary {
-    let e = r.result.as_ref().err().expect("the unstable run must stop");
+    let e = r.result.as_ref().expect_err("the unstable run must stop");
     assert!(e.contains("lower dem.time_step"), "{e}");
     let s = Summary::read(&r.out().join(engine::SUMMARY_FILE)).unwrap();
     assert_eq!(s.status, "failed");
@@ -858,7 +856,7 @@ placement = "lattice"
 region = { min = [0.004, 0.004, 0.05], max = [0.0061, 0.0061, 0.0521] }
 "#;
     let r = run_with_bound(toml, 0.3);
-    let e = r.result.as_ref().err().expect("the run must stop");
+    let e = r.result.as_ref().expect_err("the run must stop");
     assert!(e.contains("speed bound") && e.contains("particle 0"), "{e}");
     let s = Summary::read(&r.out().join(engine::SUMMARY_FILE)).unwrap();
     let f = s.failure.unwrap();
@@ -896,7 +894,7 @@ time_step = 2e-3
 boundaries = { x_min = { type = "velocity_inlet", velocity = [0.1, 0.0, 0.0] }, x_max = { type = "pressure_outlet" } }
 "#;
     let r = run_with_bound(toml, 0.05);
-    let e = r.result.as_ref().err().expect("the run must stop");
+    let e = r.result.as_ref().expect_err("the run must stop");
     assert!(e.contains("fluid speed") && e.contains("cell ("), "{e}");
     let s = Summary::read(&r.out().join(engine::SUMMARY_FILE)).unwrap();
     assert_eq!(s.status, "failed");
