@@ -94,6 +94,8 @@ pub struct StudyRow {
     pub pareto: bool,
     /// Why the run failed, if it did (its error counts as NaN).
     pub failure: Option<String>,
+    /// The `[study] also` metrics of the run, in that order (NaN when missing).
+    pub also: Vec<f64>,
 }
 
 impl StudyRow {
@@ -128,6 +130,8 @@ pub struct StudyReport {
     pub rows: Vec<StudyRow>,
     pub target: Option<TargetOutcome>,
     pub out_dir: PathBuf,
+    /// The `[study] also` metrics recorded beside the studied one.
+    pub also: Vec<String>,
 }
 
 /// Why a study could not be made. Exit code 2 (bad input) except where noted.
@@ -203,6 +207,30 @@ pub fn main(opts: &StudyOptions) -> i32 {
     }
 }
 
+/// The study axis that is not a scene key: the particle side of each run, as
+/// `--particles` takes it (`--vary backend.particles=native,liggghts`).
+pub const BACKEND_KEY: &str = "backend.particles";
+
+/// A particle side a study can vary.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum ParticleSideChoice {
+    Native,
+    Liggghts,
+}
+
+impl ParticleSideChoice {
+    /// `native` or `liggghts`, bare or as a TOML string.
+    fn parse(value: &str) -> Result<Self, String> {
+        match value.trim().trim_matches('"') {
+            "native" => Ok(ParticleSideChoice::Native),
+            "liggghts" => Ok(ParticleSideChoice::Liggghts),
+            other => Err(format!(
+                "`{other}` is not a particle side a study can run: valid are native, liggghts"
+            )),
+        }
+    }
+}
+
 /// Runs a study and writes its CSV and SVG.
 pub fn run(opts: &StudyOptions) -> Result<StudyReport, StudyError> {
     let base = scene::load(&opts.case, &opts.set).map_err(Box::new)?;
@@ -254,12 +282,25 @@ pub fn run(opts: &StudyOptions) -> Result<StudyReport, StudyError> {
 
     // Every setting is loaded and planned before the first run, so that a bad key or value
     // stops the study at once.
+    let also: Vec<String> = spec.also.iter().map(|m| m.name().to_string()).collect();
     let settings = cartesian(&varied);
     let mut planned = Vec::with_capacity(settings.len());
+    let mut sides = Vec::with_capacity(settings.len());
     for setting in &settings {
         let label = label(setting);
         let mut overrides = opts.set.clone();
-        overrides.extend(setting.iter().map(|(k, v)| format!("{k}={v}")));
+        let mut side = ParticleSideChoice::Native;
+        for (k, v) in setting {
+            if k == BACKEND_KEY {
+                side = ParticleSideChoice::parse(v).map_err(|message| StudyError::BadVary {
+                    arg: format!("{k}={v}"),
+                    message,
+                })?;
+            } else {
+                overrides.push(format!("{k}={v}"));
+            }
+        }
+        sides.push(side);
         let scene =
             scene::load(&opts.case, &overrides).map_err(|source| StudyError::BadSetting {
                 setting: label.clone(),
@@ -293,11 +334,19 @@ pub fn run(opts: &StudyOptions) -> Result<StudyReport, StudyError> {
     );
     let count = settings.len();
     let mut rows = Vec::with_capacity(count);
-    for (index, (setting, (scene, plan))) in settings.into_iter().zip(&planned).enumerate() {
+    for (index, ((setting, (scene, plan)), side)) in
+        settings.into_iter().zip(&planned).zip(&sides).enumerate()
+    {
         let run = format!("run_{index:03}");
         let run_opts = RunOptions {
             out_dir: out_dir.join(&run),
             quiet: true,
+            particles: match side {
+                ParticleSideChoice::Native => engine::ParticleBackend::Native,
+                ParticleSideChoice::Liggghts => {
+                    engine::ParticleBackend::Liggghts(Box::new(scene.clone()))
+                }
+            },
             ..Default::default()
         };
         let started = Instant::now();
@@ -312,6 +361,7 @@ pub fn run(opts: &StudyOptions) -> Result<StudyReport, StudyError> {
             fluid_steps: 0,
             pareto: false,
             failure: None,
+            also: vec![f64::NAN; also.len()],
         };
         match engine::run(plan, &run_opts) {
             Ok(summary) => {
@@ -320,6 +370,9 @@ pub fn run(opts: &StudyOptions) -> Result<StudyReport, StudyError> {
                     .get(metric.name())
                     .copied()
                     .unwrap_or(f64::NAN);
+                for (slot, name) in row.also.iter_mut().zip(&also) {
+                    *slot = summary.metrics.get(name).copied().unwrap_or(f64::NAN);
+                }
                 row.wall_time_s = summary.wall_time_s;
                 row.particle_steps = summary.steps.particles;
                 row.fluid_steps = summary.steps.fluid;
@@ -375,6 +428,7 @@ pub fn run(opts: &StudyOptions) -> Result<StudyReport, StudyError> {
         rows,
         target,
         out_dir,
+        also,
     };
     std::fs::create_dir_all(&report.out_dir).map_err(|e| OutputError::Io {
         path: report.out_dir.clone(),
@@ -605,7 +659,9 @@ pub fn formula_applies(formula: ReferenceFormula, scene: &Scene) -> Result<(), S
     }
     let needs_fluid = matches!(
         formula,
-        ReferenceFormula::SchillerNaumannTerminalVelocity | ReferenceFormula::ErgunPressureDrop
+        ReferenceFormula::SchillerNaumannTerminalVelocity
+            | ReferenceFormula::ErgunPressureDrop
+            | ReferenceFormula::BuoyantWeight
     );
     if needs_fluid && scene.fluid.is_none() {
         return Err(format!(
@@ -792,6 +848,7 @@ pub fn formula_reference(
             let g = crate::vec3::norm(scene.scene.gravity);
             Ok(schiller_naumann_terminal_velocity(rho_p, d, rho, mu, g))
         }
+        ReferenceFormula::BuoyantWeight => metric(MetricName::BuoyantWeightPerArea),
         ReferenceFormula::ErgunPressureDrop => {
             let (rho, mu) = fluid()?;
             Ok(ergun_pressure_drop(
@@ -862,6 +919,7 @@ pub fn csv_columns(report: &StudyReport) -> Vec<String> {
     ] {
         columns.push(c.to_string());
     }
+    columns.extend(report.also.iter().cloned());
     columns
 }
 
@@ -888,6 +946,7 @@ fn write_csv(path: &Path, report: &StudyReport) -> Result<(), StudyError> {
                 Some(why) => format!("failed: {why}"),
             },
         ]);
+        fields.extend(row.also.iter().map(|v| v.to_string()));
         let line: Vec<String> = fields.iter().map(|f| csv_field(f)).collect();
         text.push_str(&line.join(","));
         text.push('\n');

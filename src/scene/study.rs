@@ -38,6 +38,10 @@ pub struct StudySpec {
     /// The relative error to reach: the study names the cheapest setting that does. > 0.
     #[serde(default)]
     pub target_error: Option<f64>,
+    /// Other metrics recorded beside the studied one, one `study.csv` column each after
+    /// `status` (e.g. `pressure_drop_std`, the fluctuation beside the mean).
+    #[serde(default)]
+    pub also: Vec<MetricName>,
 }
 
 /// One varied key: a dotted scene path (as `--set` takes) and its TOML values.
@@ -59,6 +63,9 @@ named_enum!(
         /// The restitution set for particle 0 against the wall material (the linear
         /// spring-dashpot reproduces it exactly).
         LinearRestitution => "linear_restitution",
+        /// The pressure drop of a fluidized bed: its buoyant weight per area (the gas
+        /// carries the bed), from the run's own `buoyant_weight_per_area`.
+        BuoyantWeight => "buoyant_weight",
     }
 );
 
@@ -69,6 +76,7 @@ impl ReferenceFormula {
             ReferenceFormula::SchillerNaumannTerminalVelocity => MetricName::TerminalVelocity,
             ReferenceFormula::ErgunPressureDrop => MetricName::PressureDrop,
             ReferenceFormula::LinearRestitution => MetricName::Restitution,
+            ReferenceFormula::BuoyantWeight => MetricName::PressureDrop,
         }
     }
 
@@ -83,6 +91,7 @@ impl ReferenceFormula {
                 MetricName::SuperficialVelocity,
             ],
             ReferenceFormula::LinearRestitution => &[],
+            ReferenceFormula::BuoyantWeight => &[MetricName::BuoyantWeightPerArea],
         }
     }
 }
