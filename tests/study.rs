@@ -290,3 +290,42 @@ fn cli_refuses_references_the_scene_cannot_feed() {
         ],
     );
 }
+
+/// The particle side is a study axis (`backend.particles`, not a scene key): a side that
+/// does not exist is refused before any run; `native` runs as without the axis. (Native
+/// against LIGGGHTS on the same case: tests/liggghts_crosscheck.rs.) `[study] also` adds a
+/// column per metric after `status`.
+#[test]
+fn particle_side_axis_and_also_columns() {
+    let dir = tempfile::tempdir().unwrap();
+    let err = study::run(&StudyOptions {
+        case: restitution(),
+        vary: vec!["backend.particles=native,lammps".into()],
+        out: Some(dir.path().to_path_buf()),
+        ..Default::default()
+    })
+    .expect_err("an unknown side is refused");
+    let text = err.to_string();
+    assert!(
+        text.contains("lammps") && text.contains("native, liggghts"),
+        "{text}"
+    );
+    assert!(!dir.path().join(study::CSV_FILE).exists());
+
+    let report = study::run(&StudyOptions {
+        case: restitution(),
+        vary: vec!["backend.particles=native".into()],
+        set: vec!["study.also=[\"contact_time\"]".into()],
+        out: Some(dir.path().to_path_buf()),
+        ..Default::default()
+    })
+    .expect("the study runs");
+    assert_eq!(report.rows.len(), 1);
+    assert!(report.rows[0].error < 5e-3, "{:?}", report.rows[0].error);
+    let csv = std::fs::read_to_string(dir.path().join(study::CSV_FILE)).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert!(lines[0].ends_with(",status,contact_time"), "{}", lines[0]);
+    let contact_time: f64 = lines[1].rsplit(',').next().unwrap().parse().unwrap();
+    // The linear contact of the case lasts about a millisecond.
+    assert!(contact_time > 1e-4 && contact_time < 1e-2, "{contact_time}");
+}
