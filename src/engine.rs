@@ -285,7 +285,9 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
         if !matches!(dem_box, Dem::Native(_)) {
             // The native DEM checks every step itself; other sides are checked here.
             let s = dem_box.side();
-            if let Some(f) = failure::check_particles(s.state(), plan, s.time()) {
+            if let Some(f) = failure::check_particles(s.state(), plan, s.time())
+                .or_else(|| failure::check_removed(s.removed(), plan, s.time()))
+            {
                 diagnosis = Some(f);
                 break;
             }
@@ -693,7 +695,10 @@ fn run_coupled(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
         if let Some(d) = &dem {
             checks.particles(d.side().state());
             if !matches!(d, Dem::Native(_)) {
-                if let Some(f) = failure::check_particles(d.side().state(), plan, fluid.time()) {
+                let t = fluid.time();
+                if let Some(f) = failure::check_particles(d.side().state(), plan, t)
+                    .or_else(|| failure::check_removed(d.side().removed(), plan, t))
+                {
                     diagnosis = Some(f);
                     break;
                 }

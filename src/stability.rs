@@ -203,18 +203,20 @@ pub fn exchange_imbalance(on_fluid: Vec3, on_particles: Vec3) -> f64 {
 }
 
 /// What the engine checked over a run (summary.json `checks`): each the worst over the
-/// coupling steps (DEM-only runs fill only the kinetic energy).
+/// checked steps, which are every CFD step of a run with a fluid and every sample interval
+/// of a DEM-only run (whose native DEM checks its speed bound at every step itself). The
+/// void fraction and the balances are filled by coupled runs only.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RunChecks {
-    /// Steps checked.
+    /// Steps (or DEM-only sample intervals) checked.
     pub steps: u64,
-    /// Largest kinetic energy (translation + rotation) after any step, J.
+    /// Largest kinetic energy (translation + rotation) after any checked step, J.
     #[serde(with = "crate::output::summary::finite_or_null")]
     pub kinetic_energy_max: f64,
-    /// Largest particle speed after any step, m/s.
+    /// Largest particle speed after any checked step, m/s.
     #[serde(with = "crate::output::summary::finite_or_null")]
     pub particle_speed_max: f64,
-    /// Largest fluid speed after any step, m/s (NaN without fluid).
+    /// Largest fluid speed after any CFD step, m/s (NaN without fluid).
     #[serde(with = "crate::output::summary::finite_or_null")]
     pub fluid_speed_max: f64,
     /// Smallest and largest void fraction of any cell (NaN without coupling).

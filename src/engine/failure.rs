@@ -228,6 +228,30 @@ pub fn check_particles(s: &ParticleState, plan: &Plan, time: f64) -> Option<Fail
     Some(of_dem(&e, plan))
 }
 
+/// With `domain.on_exit = "error"`, a side that does not stop itself (LIGGGHTS) and removed
+/// particles: the failure (which particle is not known here).
+pub fn check_removed(removed: u64, plan: &Plan, time: f64) -> Option<Failure> {
+    if removed == 0 || plan.on_exit != crate::scene::OnExit::Error {
+        return None;
+    }
+    Some(Failure {
+        kind: "left_domain".into(),
+        time,
+        message: format!(
+            "{removed} particle(s) left the domain through an open face by t = {time:.6e} s, and domain.on_exit = \"error\""
+        ),
+        limit: Some(BrokenLimit {
+            name: "open face".into(),
+            value: f64::NAN,
+            observed: removed as f64,
+            source: "domain.on_exit = \"error\"".into(),
+        }),
+        advice: "set domain.on_exit = \"remove\" (removed and counted), or make the face a wall"
+            .into(),
+        ..Failure::default()
+    })
+}
+
 /// The engine's check of the fluid after a step: every cell's speed against the plan's bound.
 pub fn check_fluid(velocity: &[Vec3], grid: &Grid, plan: &Plan, time: f64) -> Option<Failure> {
     let bound = plan.stability.speed.value;
