@@ -417,7 +417,8 @@ impl Plan {
             .checkpoint_interval
             .map(|c| ((c / master_dt).round() as u64).max(1))
             .unwrap_or(0);
-        let stability = stability_bounds(scene, &initial, &materials, &dem, fluid.as_ref());
+        let stability =
+            crate::stability::plan_bounds(scene, &initial, &materials, &dem, fluid.as_ref());
         let observe_every_step = fluid.is_none()
             && scene.scene.metrics.iter().any(|m| {
                 matches!(
@@ -1012,7 +1013,15 @@ fn fluid_plan(
         });
     }
     if let Some((c, _, _)) = &coupling {
-        explicit_exchange_check(scene, initial, &grid, c, dt, reference_speed, warnings)?;
+        crate::stability::explicit_exchange_check(
+            scene,
+            initial,
+            &grid,
+            c,
+            dt,
+            reference_speed,
+            warnings,
+        )?;
     }
     let steps = (duration / dt).round().max(1.0) as u64;
     Ok((
@@ -1026,109 +1035,6 @@ fn fluid_plan(
         },
         coupling.map(|c| c.0),
     ))
-}
-
-/// Refuses `coupling.exchange = "explicit"` where it diverges: the interphase number
-/// dt K_sl / (eps rho_f) of the densest cell (initial particles, smallest diameter, slip at
-/// the fluid's reference speed or 1 cm/s) above
-/// [`crate::stability::MAX_EXPLICIT_INTERPHASE_NUMBER`]; warns above 1.
-fn explicit_exchange_check(
-    scene: &Scene,
-    initial: &InitialParticles,
-    grid: &Grid,
-    c: &CouplingPlan,
-    dt: f64,
-    reference_speed: f64,
-    warnings: &mut Vec<String>,
-) -> Result<(), PlanError> {
-    use crate::stability::{
-        densest_solid_fraction, interphase_number, MAX_EXPLICIT_INTERPHASE_NUMBER,
-        WARN_EXPLICIT_INTERPHASE_NUMBER,
-    };
-    if c.exchange != ExchangeMode::Explicit || !c.two_way || initial.is_empty() {
-        return Ok(());
-    }
-    let f = scene.fluid.as_ref().expect("a coupling has a fluid");
-    let (rho, mu) = (
-        f.density.unwrap_or(f64::NAN),
-        f.viscosity.unwrap_or(f64::NAN),
-    );
-    let phi = densest_solid_fraction(grid, &initial.position, &initial.radius)
-        .min(1.0 - c.min_void_fraction);
-    if phi <= 0.0 {
-        return Ok(());
-    }
-    let d = 2.0 * initial.radius.iter().cloned().fold(f64::INFINITY, f64::min);
-    let slip = reference_speed.max(1e-2);
-    let k_p = crate::coupling::drag::drag_coefficient(
-        c.drag,
-        &crate::coupling::drag::DragInput {
-            void_fraction: 1.0 - phi,
-            slip_speed: slip,
-            diameter: d,
-            fluid_density: rho,
-            viscosity: mu,
-        },
-    );
-    let number = interphase_number(dt, phi, k_p, d, rho);
-    let detail = format!(
-        "dt K_sl / (eps rho_f) = {number:.3e} with dt = {dt:.3e} s, K_sl = phi K_p / V_p for the densest cell (solid fraction {phi:.3}), d = {d:.3e} m, slip {slip:.3e} m/s, drag {}",
-        c.drag
-    );
-    if number > MAX_EXPLICIT_INTERPHASE_NUMBER {
-        return Err(PlanError::Fluid {
-            file: scene.source.clone(),
-            key: "coupling.exchange",
-            value: "\"explicit\"".into(),
-            reason: format!(
-                "the explicit momentum exchange diverges for these particles: {detail}; it is stable below {MAX_EXPLICIT_INTERPHASE_NUMBER}: use coupling.exchange = \"implicit\" (the default), or a CFD step below {:.3e} s",
-                dt * WARN_EXPLICIT_INTERPHASE_NUMBER / number
-            ),
-        });
-    }
-    if number > WARN_EXPLICIT_INTERPHASE_NUMBER {
-        warnings.push(format!(
-            "coupling.exchange = \"explicit\": {detail} is above {WARN_EXPLICIT_INTERPHASE_NUMBER}: the fluid's slip overshoots each step; \"implicit\" is safe"
-        ));
-    }
-    Ok(())
-}
-
-/// The run-time bounds of [`crate::stability`]: the speed scale from the step's impact
-/// speed, the initial speeds, free fall (or buoyant rise) over the domain and the fluid's
-/// reference speed.
-fn stability_bounds(
-    scene: &Scene,
-    initial: &InitialParticles,
-    materials: &MaterialTable,
-    dem: &DemPlan,
-    fluid: Option<&FluidPlan>,
-) -> crate::stability::StabilityBounds {
-    let rho_p_min = initial
-        .material
-        .iter()
-        .map(|m| materials.density[*m as usize])
-        .fold(f64::INFINITY, f64::min);
-    let density_ratio = match fluid {
-        Some(f) if rho_p_min.is_finite() => f.config.density / rho_p_min,
-        _ => 0.0,
-    };
-    let speed = crate::stability::speed_bound(&crate::stability::SpeedScales {
-        impact_velocity: dem.impact_velocity,
-        initial_speed: initial
-            .velocity
-            .iter()
-            .map(|v| vec3::norm(*v))
-            .fold(0.0, f64::max),
-        gravity: vec3::norm(scene.scene.gravity),
-        domain_extent: vec3::norm(vec3::sub(scene.domain.max, scene.domain.min)),
-        density_ratio,
-        fluid_speed: fluid.map(|f| f.reference_speed).unwrap_or(0.0),
-    });
-    crate::stability::StabilityBounds {
-        speed,
-        overlap_fraction: crate::particles::native::OVERLAP_LIMIT,
-    }
 }
 
 /// Every effect, in report order.

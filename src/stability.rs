@@ -20,9 +20,11 @@
 //! scene reaches, while a diverging explicit integration (growth by a constant factor per
 //! step) crosses it a few steps before it overflows to infinity or NaN.
 
-use crate::coupling::exchange::ExchangeFields;
+use crate::coupling::exchange::{ExchangeFields, ExchangeMode};
 use crate::grid::Grid;
-use crate::particles::ParticleState;
+use crate::particles::{InitialParticles, ParticleState};
+use crate::plan::{CouplingPlan, DemPlan, FluidPlan, MaterialTable, PlanError};
+use crate::scene::Scene;
 use crate::vec3::{self, Vec3};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
@@ -385,6 +387,105 @@ pub fn densest_solid_fraction(grid: &Grid, position: &[Vec3], radius: &[f64]) ->
 pub fn interphase_number(dt: f64, phi: f64, k_p: f64, d: f64, fluid_density: f64) -> f64 {
     let v_p = std::f64::consts::PI / 6.0 * d * d * d;
     dt * phi * k_p / v_p / ((1.0 - phi) * fluid_density)
+}
+
+/// Refuses `coupling.exchange = "explicit"` where it diverges: the interphase number
+/// dt K_sl / (eps rho_f) of the densest cell (initial particles, smallest diameter, slip at
+/// the fluid's reference speed or 1 cm/s) above
+/// [`MAX_EXPLICIT_INTERPHASE_NUMBER`]; warns above 1.
+pub fn explicit_exchange_check(
+    scene: &Scene,
+    initial: &InitialParticles,
+    grid: &Grid,
+    c: &CouplingPlan,
+    dt: f64,
+    reference_speed: f64,
+    warnings: &mut Vec<String>,
+) -> Result<(), PlanError> {
+    if c.exchange != ExchangeMode::Explicit || !c.two_way || initial.is_empty() {
+        return Ok(());
+    }
+    let f = scene.fluid.as_ref().expect("a coupling has a fluid");
+    let (rho, mu) = (
+        f.density.unwrap_or(f64::NAN),
+        f.viscosity.unwrap_or(f64::NAN),
+    );
+    let phi = densest_solid_fraction(grid, &initial.position, &initial.radius)
+        .min(1.0 - c.min_void_fraction);
+    if phi <= 0.0 {
+        return Ok(());
+    }
+    let d = 2.0 * initial.radius.iter().cloned().fold(f64::INFINITY, f64::min);
+    let slip = reference_speed.max(1e-2);
+    let k_p = crate::coupling::drag::drag_coefficient(
+        c.drag,
+        &crate::coupling::drag::DragInput {
+            void_fraction: 1.0 - phi,
+            slip_speed: slip,
+            diameter: d,
+            fluid_density: rho,
+            viscosity: mu,
+        },
+    );
+    let number = interphase_number(dt, phi, k_p, d, rho);
+    let detail = format!(
+        "dt K_sl / (eps rho_f) = {number:.3e} with dt = {dt:.3e} s, K_sl = phi K_p / V_p for the densest cell (solid fraction {phi:.3}), d = {d:.3e} m, slip {slip:.3e} m/s, drag {}",
+        c.drag
+    );
+    if number > MAX_EXPLICIT_INTERPHASE_NUMBER {
+        return Err(PlanError::Fluid {
+            file: scene.source.clone(),
+            key: "coupling.exchange",
+            value: "\"explicit\"".into(),
+            reason: format!(
+                "the explicit momentum exchange diverges for these particles: {detail}; it is stable below {MAX_EXPLICIT_INTERPHASE_NUMBER}: use coupling.exchange = \"implicit\" (the default), or a CFD step below {:.3e} s",
+                dt * WARN_EXPLICIT_INTERPHASE_NUMBER / number
+            ),
+        });
+    }
+    if number > WARN_EXPLICIT_INTERPHASE_NUMBER {
+        warnings.push(format!(
+            "coupling.exchange = \"explicit\": {detail} is above {WARN_EXPLICIT_INTERPHASE_NUMBER}: the fluid's slip overshoots each step; \"implicit\" is safe"
+        ));
+    }
+    Ok(())
+}
+
+/// The run-time bounds of this module: the speed scale from the step's impact
+/// speed, the initial speeds, free fall (or buoyant rise) over the domain and the fluid's
+/// reference speed.
+pub fn plan_bounds(
+    scene: &Scene,
+    initial: &InitialParticles,
+    materials: &MaterialTable,
+    dem: &DemPlan,
+    fluid: Option<&FluidPlan>,
+) -> StabilityBounds {
+    let rho_p_min = initial
+        .material
+        .iter()
+        .map(|m| materials.density[*m as usize])
+        .fold(f64::INFINITY, f64::min);
+    let density_ratio = match fluid {
+        Some(f) if rho_p_min.is_finite() => f.config.density / rho_p_min,
+        _ => 0.0,
+    };
+    let speed = speed_bound(&SpeedScales {
+        impact_velocity: dem.impact_velocity,
+        initial_speed: initial
+            .velocity
+            .iter()
+            .map(|v| vec3::norm(*v))
+            .fold(0.0, f64::max),
+        gravity: vec3::norm(scene.scene.gravity),
+        domain_extent: vec3::norm(vec3::sub(scene.domain.max, scene.domain.min)),
+        density_ratio,
+        fluid_speed: fluid.map(|f| f.reference_speed).unwrap_or(0.0),
+    });
+    StabilityBounds {
+        speed,
+        overlap_fraction: crate::particles::native::OVERLAP_LIMIT,
+    }
 }
 
 /// What to change after a particle-side instability, with the plan's numbers.
