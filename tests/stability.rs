@@ -775,6 +775,26 @@ fn an_unstable_dem_run_stops_with_a_diagnosis_and_a_restartable_checkpoint() {
     let bound = r.plan.stability.speed.value;
     assert!(v.iter().all(|v| v.iter().all(|c| c.is_finite())
         && (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt() <= bound));
+    // What the advice says works: continued from that checkpoint with a stable step, the
+    // run completes.
+    let scene = scene::load(
+        &r.dir.path().join("scene.toml"),
+        &[
+            "dem.time_step=8e-6".to_string(),
+            "dem.allow_unstable_step=false".to_string(),
+        ],
+    )
+    .unwrap();
+    let plan = Plan::new(&scene).unwrap();
+    let opts = RunOptions {
+        out_dir: r.out(),
+        quiet: true,
+        restart: Some(r.out().join(engine::CHECKPOINT_FILE)),
+        ..Default::default()
+    };
+    let s = engine::run(&plan, &opts).expect("the restarted run completes");
+    assert_eq!(s.status, "completed");
+    assert!((s.sim_time_s - 0.2).abs() < 1e-9, "{}", s.sim_time_s);
 }
 
 #[test]
