@@ -305,6 +305,10 @@ pub struct Plan {
     pub coupling: Option<CouplingPlan>,
     /// Particles never move (no DEM stage runs).
     pub frozen: bool,
+    /// What the run checks as it goes (speed bound, overlap), [`crate::stability`].
+    pub stability: crate::stability::StabilityBounds,
+    /// What happens to particles leaving through an open face.
+    pub on_exit: crate::scene::OnExit,
 }
 
 /// What makes a valid scene unrunnable: a step beyond the stable limit. Exit code 2.
@@ -413,6 +417,8 @@ impl Plan {
             .checkpoint_interval
             .map(|c| ((c / master_dt).round() as u64).max(1))
             .unwrap_or(0);
+        let stability =
+            crate::stability::plan_bounds(scene, &initial, &materials, &dem, fluid.as_ref());
         let observe_every_step = fluid.is_none()
             && scene.scene.metrics.iter().any(|m| {
                 matches!(
@@ -451,6 +457,8 @@ impl Plan {
             fluid,
             coupling,
             frozen,
+            stability,
+            on_exit: scene.domain.on_exit,
         })
     }
 
@@ -554,6 +562,7 @@ impl Plan {
             let names: Vec<&str> = self.metrics.iter().map(|m| m.name()).collect();
             let _ = writeln!(s, "metrics: {}", names.join(", "));
         }
+        s.push_str(&self.stability.report());
         if self.warnings.is_empty() {
             let _ = writeln!(s, "warnings: none");
         } else {
@@ -657,7 +666,12 @@ fn dem_plan(
         AutoOr::Value(dt) => dt,
     };
     let fraction = dt / smallest.value;
-    if fraction > MAX_STEP_FRACTION * (1.0 + 1e-12) {
+    if fraction > MAX_STEP_FRACTION * (1.0 + 1e-12) && scene.dem.allow_unstable_step {
+        warnings.push(format!(
+            "dem.time_step = {dt:.4e} s is {fraction:.3} of the {} ({:.4e} s), above the stable {MAX_STEP_FRACTION:.2}, run anyway because dem.allow_unstable_step = true: the run-time checks will stop it if it diverges",
+            smallest.name, smallest.value
+        ));
+    } else if fraction > MAX_STEP_FRACTION * (1.0 + 1e-12) {
         return Err(PlanError::StepTooLarge {
             file: scene.source.clone(),
             dt,
@@ -669,7 +683,9 @@ fn dem_plan(
             allowed: MAX_STEP_FRACTION * smallest.value,
         });
     }
-    if fraction > WARN_STEP_FRACTION * (1.0 + 1e-12) {
+    if fraction > WARN_STEP_FRACTION * (1.0 + 1e-12)
+        && fraction <= MAX_STEP_FRACTION * (1.0 + 1e-12)
+    {
         warnings.push(format!(
                 "dem.time_step = {dt:.4e} s is {fraction:.3} of the {} ({:.4e} s): stable, but contacts are resolved by few steps; {:.2} or less is usual",
                 smallest.name, smallest.value, WARN_STEP_FRACTION
@@ -995,6 +1011,17 @@ fn fluid_plan(
                 "the CFD step of {dt:.4e} s breaks the CFL limit: Courant number {cfl:.3} = U dt / dx with U = {reference_speed:.4} m/s, dx = {dx_min:.4e} m; at most {MAX_CFL} is accepted: {fix}"
             ),
         });
+    }
+    if let Some((c, _, _)) = &coupling {
+        crate::stability::explicit_exchange_check(
+            scene,
+            initial,
+            &grid,
+            c,
+            dt,
+            reference_speed,
+            warnings,
+        )?;
     }
     let steps = (duration / dt).round().max(1.0) as u64;
     Ok((

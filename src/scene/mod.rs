@@ -17,7 +17,7 @@ use std::path::{Path, PathBuf};
 
 pub use error::SceneError;
 pub use names::{
-    ContactModel, DiameterDistributionKind, FaceKind, MetricName, Placement, RollingModel,
+    ContactModel, DiameterDistributionKind, FaceKind, MetricName, OnExit, Placement, RollingModel,
 };
 
 /// Three components of a vector in SI units.
@@ -96,6 +96,10 @@ pub struct Domain {
     /// Default: the first material in alphabetical order.
     #[serde(default)]
     pub wall_material: Option<String>,
+    /// What happens to a particle leaving through an open face: `remove` (default: removed
+    /// and counted) or `error` (the run stops, naming the particle).
+    #[serde(default)]
+    pub on_exit: OnExit,
 }
 
 /// The kind of each box face. Default: all walls. Periodic faces come in pairs.
@@ -412,6 +416,10 @@ pub struct DemSpec {
     /// Default false.
     #[serde(default)]
     pub frozen: bool,
+    /// Run a `time_step` above the stable limit anyway (the plan warns instead of refusing;
+    /// the run-time checks then stop a diverging run with a diagnosis). Default false.
+    #[serde(default)]
+    pub allow_unstable_step: bool,
 }
 
 fn default_auto_fraction() -> f64 {
@@ -433,6 +441,7 @@ impl Default for DemSpec {
             skin: default_skin(),
             threads: default_threads(),
             frozen: false,
+            allow_unstable_step: false,
         }
     }
 }
