@@ -154,6 +154,10 @@ pub fn layout(cells: u64, points: u64) -> ([u64; N_ARRAYS as usize], u64) {
     (offsets, at.max(HEADER_BYTES + ALIGN))
 }
 
+/// How long a wait spins before it sleeps: an answer this fast (the exchange of a small
+/// mesh) costs no wake-up latency; a longer one costs at most this much of a core.
+pub const SPIN: Duration = Duration::from_micros(50);
+
 /// What a wait for the solver ended with.
 #[derive(Debug, Clone, PartialEq)]
 pub enum WaitError {
@@ -385,8 +389,8 @@ impl Segment {
         self.publish(seq);
     }
 
-    /// Waits until the solver's counter reaches `want`: spins for a few microseconds, then
-    /// sleeps 20 us per look, calling `alive` every 10 ms (it returns Err(reason) when the
+    /// Waits until the solver's counter reaches `want`: spins for [`SPIN`], then sleeps
+    /// 20 us per look, calling `alive` every 10 ms (it returns Err(reason) when the
     /// peer is gone). SOLVER_ERROR ends the wait with the solver's message.
     pub fn wait_solver(
         &self,
@@ -394,13 +398,13 @@ impl Segment {
         timeout: Duration,
         mut alive: impl FnMut() -> Result<(), String>,
     ) -> Result<(), WaitError> {
-        for _ in 0..2000 {
+        let start = Instant::now();
+        while start.elapsed() < SPIN {
             if self.solver_seq() >= want {
                 return Ok(());
             }
             std::hint::spin_loop();
         }
-        let start = Instant::now();
         let mut last_check = start;
         loop {
             if self.solver_seq() >= want {
