@@ -220,8 +220,11 @@ interval = 1e-4
     // Dissipative contacts: never more than the initial energy plus the fall.
     let bound = initial_kinetic_energy(&r.plan) + fall_energy(&r.plan);
     assert_stable(&r, Some(bound));
-    // They did reach the floor and collide (the case is not trivially at rest).
-    assert!(r.summary().steps.particles > 50_000);
+    // They did reach the floor and bounce (the case is not trivially at rest): particle 0,
+    // thrown down at 1 m/s, moves up later (its contacts last ~10 us, between samples).
+    let (names, columns) = read_columns(&r.out().join(engine::TIME_SERIES_FILE)).unwrap();
+    let vz0 = &columns[names.iter().position(|c| c == "vz0").unwrap()];
+    assert!(vz0.iter().any(|v| *v > 0.1), "{vz0:?}");
 }
 
 /// 64 frictional sand spheres in a simple cubic stack (which must collapse) under a layer of
@@ -538,6 +541,21 @@ fn pulsed_inflow_that_defluidizes_each_cycle() {
     let u_max = (2.64 + 2.14) * 0.339;
     assert!((r.plan.fluid.as_ref().unwrap().reference_speed - u_max).abs() < 1e-9);
     assert_stable(&r, Some(fluid_driven_energy(&r.plan, u_max)));
+    // It does de-fluidize: thrown up at high inflow (the pressure drop falls far below the
+    // bed's weight while it is airborne), it collapses at low inflow (the pressure drop climbs
+    // back past the weight as it packs, the kinetic energy falls a hundredfold from its peak).
+    let (names, columns) = read_columns(&r.out().join(engine::TIME_SERIES_FILE)).unwrap();
+    let col = |name: &str| &columns[names.iter().position(|c| c == name).unwrap()];
+    let weight = masses(&r.plan).iter().sum::<f64>() * G / 1e-4;
+    let (dp, ke) = (col("pressure_drop"), col("kinetic_energy"));
+    let dp_max = dp.iter().cloned().fold(f64::MIN, f64::max);
+    let dp_min = dp.iter().cloned().fold(f64::MAX, f64::min);
+    let ke_max = ke.iter().cloned().fold(0.0, f64::max);
+    assert!(
+        dp_max > weight && dp_min < 0.25 * weight,
+        "{dp_min} .. {dp_max}, weight {weight}"
+    );
+    assert!(*ke.last().unwrap() < 0.05 * ke_max, "{ke:?}");
 }
 
 #[test]
