@@ -261,6 +261,44 @@ fn a_killed_liggghts_is_a_clear_error_and_the_output_is_kept() {
     assert!(out.join("timeseries.csv").is_file());
 }
 
+/// A LIGGGHTS that stops (SIGSTOP: alive, using no CPU) is given up after the answer
+/// timeout (shortened here from 60 s to 1 s), killed and reaped.
+#[test]
+fn a_liggghts_that_stops_answering_is_given_up_and_killed() {
+    let Some(_serial) =
+        liggghts_available("a_liggghts_that_stops_answering_is_given_up_and_killed")
+    else {
+        return;
+    };
+    let scene = load("restitution", &["scene.duration=0.05"]);
+    let plan = Plan::new(&scene).expect("plan");
+    let dir = tempfile::tempdir().unwrap();
+    let mut side = LiggghtsFiles::new(&scene, &plan, dir.path()).expect("started");
+    side.set_answer_timeout(Duration::from_secs(1));
+    side.advance(10).expect("the first steps");
+    let pid = side.pid().expect("running");
+    let stopped = Command::new("kill")
+        .args(["-STOP", &pid.to_string()])
+        .status()
+        .unwrap();
+    assert!(stopped.success());
+    let start = Instant::now();
+    let err = side
+        .advance(10)
+        .expect_err("a stopped LIGGGHTS answered")
+        .to_string();
+    assert!(err.contains("LIGGGHTS stopped answering"), "{err}");
+    assert!(start.elapsed() < Duration::from_secs(10), "{err}");
+    assert!(side.pid().is_none(), "killed and reaped");
+    // Reaped: no such process any more.
+    let alive = Command::new("kill")
+        .args(["-0", &pid.to_string()])
+        .stderr(std::process::Stdio::null())
+        .status()
+        .unwrap();
+    assert!(!alive.success(), "process {pid} still exists");
+}
+
 #[test]
 fn a_deck_liggghts_refuses_comes_back_with_its_error_line() {
     let Some(_serial) =

@@ -135,6 +135,9 @@ pub struct LiggghtsFiles {
     box_length: Vec3,
     initial_count: usize,
     cost: ExchangeCost,
+    /// LIGGGHTS's CPU time (clock ticks) at the last check.
+    last_cpu: Option<u64>,
+    answer_timeout: Duration,
     /// An error of `set_fluid_load` (which cannot return one), for the next advance.
     pending_error: Option<LiggghtsError>,
 }
@@ -398,6 +401,8 @@ impl LiggghtsFiles {
             box_length: vec3::sub(plan.domain_max, plan.domain_min),
             initial_count: plan.initial.len(),
             cost: ExchangeCost::default(),
+            last_cpu: None,
+            answer_timeout: ANSWER_TIMEOUT,
             pending_error: None,
         };
         me.update_diagnostics();
@@ -418,6 +423,16 @@ impl LiggghtsFiles {
     /// The directory with the deck, the exchange pipes, the log and the screen output.
     pub fn dir(&self) -> &Path {
         &self.dir
+    }
+
+    /// How long LIGGGHTS may use no CPU time while we wait for it ([`ANSWER_TIMEOUT`]).
+    pub fn set_answer_timeout(&mut self, timeout: Duration) {
+        self.answer_timeout = timeout;
+    }
+
+    /// The process id of the running LIGGGHTS.
+    pub fn pid(&self) -> Option<u32> {
+        self.child.as_ref().map(|c| c.id())
     }
 
     /// What the exchanges cost so far.
@@ -511,18 +526,31 @@ impl LiggghtsFiles {
         }
     }
 
-    /// One poll of a wait: checks the child every 16th poll and the timeout, then yields
-    /// (first polls) or sleeps 50 µs, later 0.5 ms.
-    fn pause(&mut self, polls: &mut u32, start: Instant, what: &str) -> Result<(), LiggghtsError> {
+    /// One poll of a wait: every 16th poll checks the child and whether it is answering,
+    /// then yields (first polls) or sleeps 50 µs, later 0.5 ms. "Not answering" is no
+    /// CPU time used by LIGGGHTS for [`ANSWER_TIMEOUT`] while we wait for it (on Linux;
+    /// elsewhere, or when /proc cannot be read, the wait itself is limited to that): a
+    /// LIGGGHTS busy with a long interval of DEM steps is not cut short.
+    fn pause(
+        &mut self,
+        polls: &mut u32,
+        since: &mut Instant,
+        what: &str,
+    ) -> Result<(), LiggghtsError> {
         *polls += 1;
         if *polls % 16 == 0 {
             self.check_child(what)?;
-            if start.elapsed() > ANSWER_TIMEOUT {
+            let cpu = self.child.as_ref().and_then(|c| child_cpu_ticks(c.id()));
+            if cpu.is_some() && cpu != self.last_cpu {
+                self.last_cpu = cpu;
+                *since = Instant::now();
+            }
+            if since.elapsed() > self.answer_timeout {
                 let e = self.failure(
                     "still running, killed".into(),
                     &format!(
-                        "LIGGGHTS stopped answering: no {what} within {} s",
-                        ANSWER_TIMEOUT.as_secs()
+                        "LIGGGHTS stopped answering: no {what}, and no CPU time used, for {:.1} s",
+                        self.answer_timeout.as_secs_f64()
                     ),
                 );
                 self.kill();
@@ -552,9 +580,9 @@ impl LiggghtsFiles {
             self.coupling.join(format!("{name}1")),
             self.coupling.join(format!("{name}0")),
         );
-        let (start, mut polls) = (Instant::now(), 0);
+        let (mut start, mut polls) = (Instant::now(), 0);
         while !one.exists() {
-            self.pause(&mut polls, start, what)?;
+            self.pause(&mut polls, &mut start, what)?;
         }
         std::fs::rename(&one, &zero).map_err(|e| io_err("handing back", &one, e))
     }
@@ -569,23 +597,24 @@ impl LiggghtsFiles {
             let what = format!("`{name}` of exchange {}", self.received);
             let mut text = String::new();
             let mut buf = vec![0u8; 1 << 16];
-            let (start, mut polls) = (Instant::now(), 0);
+            let (mut start, mut polls) = (Instant::now(), 0);
+            let began = start;
             // Complete: the count line and n rows.
             while text.bytes().filter(|&b| b == b'\n').count() < n + 1 {
                 match self.pushed[k].file.read(&mut buf) {
-                    Ok(0) => self.pause(&mut polls, start, &what)?,
+                    Ok(0) => self.pause(&mut polls, &mut start, &what)?,
                     Ok(got) => {
                         text.push_str(&String::from_utf8_lossy(&buf[..got]));
                         polls = 0;
                     }
                     Err(e) if e.kind() == ErrorKind::WouldBlock => {
-                        self.pause(&mut polls, start, &what)?
+                        self.pause(&mut polls, &mut start, &what)?
                     }
                     Err(e) if e.kind() == ErrorKind::Interrupted => {}
                     Err(e) => return Err(io_err("reading", &self.coupling.join(name), e)),
                 }
             }
-            let waited = start.elapsed().as_secs_f64();
+            let waited = began.elapsed().as_secs_f64();
             self.cost.wait_s += waited;
             if waited >= 0.95 * LIGGGHTS_POLL_S {
                 self.cost.stalls += 1;
@@ -653,20 +682,21 @@ impl LiggghtsFiles {
             let what = format!("LIGGGHTS to read `{name}` of exchange {}", self.answered);
             let bytes = text.as_bytes();
             let mut at = 0;
-            let (start, mut polls) = (Instant::now(), 0);
+            let (mut start, mut polls) = (Instant::now(), 0);
+            let began = start;
             while at < bytes.len() {
                 match self.pulled[k].file.write(&bytes[at..]) {
-                    Ok(0) => self.pause(&mut polls, start, &what)?,
+                    Ok(0) => self.pause(&mut polls, &mut start, &what)?,
                     Ok(put) => at += put,
                     Err(e) if e.kind() == ErrorKind::WouldBlock => {
-                        self.pause(&mut polls, start, &what)?
+                        self.pause(&mut polls, &mut start, &what)?
                     }
                     Err(e) if e.kind() == ErrorKind::Interrupted => {}
                     Err(e) => return Err(io_err("writing", &self.coupling.join(name), e)),
                 }
             }
             self.restore(name, &what)?;
-            self.cost.wait_s += start.elapsed().as_secs_f64();
+            self.cost.wait_s += began.elapsed().as_secs_f64();
         }
         self.answered += 1;
         self.cost.count += 1;
@@ -687,7 +717,7 @@ impl LiggghtsFiles {
 
     /// After the last exchange LIGGGHTS ends its run: wait for it to exit cleanly.
     fn finish_child(&mut self) -> Result<(), LiggghtsError> {
-        let (start, mut polls) = (Instant::now(), 0);
+        let (mut start, mut polls) = (Instant::now(), 0);
         while let Some(child) = self.child.as_mut() {
             match child.try_wait() {
                 Ok(Some(status)) => {
@@ -697,7 +727,7 @@ impl LiggghtsFiles {
                             .failure(status.to_string(), "LIGGGHTS failed at the end of its run"));
                     }
                 }
-                Ok(None) => self.pause(&mut polls, start, "LIGGGHTS to end its run")?,
+                Ok(None) => self.pause(&mut polls, &mut start, "LIGGGHTS to end its run")?,
                 Err(e) => return Err(io_err("watching the liggghts process", &self.dir, e)),
             }
         }
@@ -771,6 +801,19 @@ impl LiggghtsFiles {
             c.stalls
         )
     }
+}
+
+/// User plus system CPU time of a process in clock ticks (`/proc/PID/stat` fields 14 and
+/// 15), `None` where that cannot be read.
+fn child_cpu_ticks(pid: u32) -> Option<u64> {
+    let text = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // The command name (field 2) is in parentheses and may hold spaces: count after it.
+    let rest = &text[text.rfind(')')? + 1..];
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    // `rest` starts at field 3 (state): utime is field 14, stime 15.
+    let utime: u64 = fields.get(11)?.parse().ok()?;
+    let stime: u64 = fields.get(12)?.parse().ok()?;
+    Some(utime + stime)
 }
 
 /// The particles as the data file gives them (ids 0.., masses from the densities).
@@ -939,6 +982,21 @@ mod tests {
                 "reset_timestep 0",
                 "run 2000"
             ]
+        );
+    }
+
+    #[test]
+    fn cpu_time_of_this_process_is_read() {
+        let before = child_cpu_ticks(std::process::id()).expect("/proc/self/stat");
+        let mut x = 0u64;
+        let t = Instant::now();
+        while t.elapsed() < Duration::from_millis(60) {
+            x = x.wrapping_add(std::hint::black_box(1));
+        }
+        assert!(x > 0);
+        assert!(
+            child_cpu_ticks(std::process::id()).unwrap() > before,
+            "60 ms of work is at least one 10 ms tick"
         );
     }
 
