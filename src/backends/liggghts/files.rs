@@ -31,14 +31,15 @@
 //! steps after it, as on the native and in-process sides: the deck creates the coupling
 //! fix at a step after the run and resets the step to 0, so that LIGGGHTS exchanges at
 //! step 0 (during setup) and at every N-th step (it skips the step a couple/cfd fix is
-//! created on). Without a fluid the answers
-//! are zeros and N is the engine's sampling interval (1 when a metric observes every step).
+//! created on). Without a fluid the answers are zeros and N is the engine's sampling
+//! interval (1 when a metric observes every step).
 //!
 //! The child runs in its own process group (a Ctrl-C reaches fluidize only; LIGGGHTS traps
 //! SIGINT and SIGTERM and would go on) and, on Linux, gets SIGKILL if fluidize dies; it is
-//! killed and reaped on every other exit path (`Drop`). All waits poll without blocking,
-//! check the process between polls and give up after [`ANSWER_TIMEOUT`]: a child that
-//! dies or stops answering is a clear error within milliseconds (dead) or that timeout.
+//! killed and reaped on every other exit path (`Drop`). All waits poll without blocking
+//! and check the process between polls: a child that dies is a clear error within
+//! milliseconds; one that uses no CPU time for [`ANSWER_TIMEOUT`] while we wait for it is
+//! killed as not answering.
 
 use super::{find_liggghts, write_deck, LiggghtsError, RunFailure};
 use crate::particles::{
