@@ -262,7 +262,7 @@ fn a_killed_liggghts_is_a_clear_error_and_the_output_is_kept() {
 }
 
 /// A LIGGGHTS that stops (SIGSTOP: alive, using no CPU) is given up after the answer
-/// timeout (shortened here from 60 s to 1 s), killed and reaped.
+/// timeout (shortened here from 15 s to 1 s), killed and reaped.
 #[test]
 fn a_liggghts_that_stops_answering_is_given_up_and_killed() {
     let Some(_serial) =

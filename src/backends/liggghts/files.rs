@@ -65,9 +65,10 @@ pub const FILES_LOG: &str = "log.liggghts";
 pub const FILES_SCREEN: &str = "screen.liggghts";
 /// The child's process id, in the side's directory (for the user, and the kill test).
 pub const PID_FILE: &str = "liggghts.pid";
-/// How long one wait for LIGGGHTS (its next particles, or its reading our answer) may last
-/// before it counts as not answering.
-pub const ANSWER_TIMEOUT: Duration = Duration::from_secs(60);
+/// How long LIGGGHTS may use no CPU time while we wait for it before it counts as not
+/// answering: longer than one of its 10 s sleeps on a missing file (which the pipes
+/// prevent), short enough to be "within seconds".
+pub const ANSWER_TIMEOUT: Duration = Duration::from_secs(15);
 /// LIGGGHTS's poll interval for a missing file (`sleep(10)` in cfd_datacoupling_file.cpp).
 pub const LIGGGHTS_POLL_S: f64 = 10.0;
 
