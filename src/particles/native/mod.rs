@@ -300,7 +300,15 @@ impl NativeDem {
         if n < 2 {
             return;
         }
-        let r_max = self.state.radius.iter().cloned().fold(0.0, f64::max);
+        // Cells sized by the small particles: large bodies would make them coarse.
+        let threshold = neighbour::large_radius_threshold(&self.state.radius);
+        let r_max = self
+            .state
+            .radius
+            .iter()
+            .cloned()
+            .filter(|r| *r <= threshold)
+            .fold(0.0, f64::max);
         let order = neighbour::spatial_order(
             &self.state.position,
             2.0 * r_max + self.cfg.skin,

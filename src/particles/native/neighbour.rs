@@ -111,31 +111,11 @@ impl NeighbourList {
     ) {
         let n = positions.len();
         let r_max = radii.iter().cloned().fold(0.0, f64::max);
-        let grid = CellGrid::new(positions, 2.0 * r_max + skin, periodicity);
-        let (cell_start, cell_particles) = grid.bin(positions);
-
-        let (offsets, neighbours) = if grid.forward_stencil_is_exact() {
-            build_forward(
-                &grid,
-                &cell_start,
-                &cell_particles,
-                positions,
-                radii,
-                skin,
-                periodicity,
-                threads,
-            )
+        let threshold = large_radius_threshold(radii);
+        let (offsets, neighbours) = if r_max <= threshold {
+            build_uniform(positions, radii, skin, periodicity, threads)
         } else {
-            build_full(
-                &grid,
-                &cell_start,
-                &cell_particles,
-                positions,
-                radii,
-                skin,
-                periodicity,
-                threads,
-            )
+            build_with_large(positions, radii, threshold, skin, periodicity, threads)
         };
 
         let old_shear = std::mem::take(&mut self.shear);
@@ -236,6 +216,141 @@ impl NeighbourList {
     pub fn is_empty(&self) -> bool {
         self.neighbours.is_empty()
     }
+}
+
+/// Particles larger than this many times the median radius are "large": they are kept out
+/// of the linked-cell grid (whose cells are sized by the largest *small* particle) and each
+/// searches the cells its own reach covers. Without the split, one 40 mm sphere among 2 mm
+/// beads makes cells 20 bead diameters wide, and every bead tests thousands of others.
+pub const LARGE_RADIUS_RATIO: f64 = 4.0;
+
+/// The radius above which a particle is large ([`LARGE_RADIUS_RATIO`] times the median).
+pub fn large_radius_threshold(radii: &[f64]) -> f64 {
+    if radii.len() < 2 {
+        return f64::INFINITY;
+    }
+    let mut r = radii.to_vec();
+    let mid = r.len() / 2;
+    let (_, median, _) = r.select_nth_unstable_by(mid, |a, b| a.total_cmp(b));
+    LARGE_RADIUS_RATIO * *median
+}
+
+/// The list over one linked-cell grid sized by the largest particle.
+fn build_uniform(
+    positions: &[Vec3],
+    radii: &[f64],
+    skin: f64,
+    periodicity: &Periodicity,
+    threads: usize,
+) -> (Vec<u32>, Vec<u32>) {
+    let r_max = radii.iter().cloned().fold(0.0, f64::max);
+    let grid = CellGrid::new(positions, 2.0 * r_max + skin, periodicity);
+    let (cell_start, cell_particles) = grid.bin(positions);
+    if grid.forward_stencil_is_exact() {
+        build_forward(
+            &grid,
+            &cell_start,
+            &cell_particles,
+            positions,
+            radii,
+            skin,
+            periodicity,
+            threads,
+        )
+    } else {
+        build_full(
+            &grid,
+            &cell_start,
+            &cell_particles,
+            positions,
+            radii,
+            skin,
+            periodicity,
+            threads,
+        )
+    }
+}
+
+/// The list when some particles are large (radius above `threshold`): the small ones pair
+/// up on a grid sized by the largest small particle; each large one visits the cells of that
+/// grid within its reach r_L + r_small_max + skin (and the other large ones directly). The
+/// cost is O(N + sum over large particles of the cells they cover), whatever the size ratio.
+fn build_with_large(
+    positions: &[Vec3],
+    radii: &[f64],
+    threshold: f64,
+    skin: f64,
+    periodicity: &Periodicity,
+    threads: usize,
+) -> (Vec<u32>, Vec<u32>) {
+    let n = positions.len();
+    let (large, small): (Vec<u32>, Vec<u32>) =
+        (0..n as u32).partition(|&i| radii[i as usize] > threshold);
+    let small_x: Vec<Vec3> = small.iter().map(|&i| positions[i as usize]).collect();
+    let small_r: Vec<f64> = small.iter().map(|&i| radii[i as usize]).collect();
+    // Pairs (a < b) in global indices; `small` is ascending, so local order is global order.
+    let mut pairs: Vec<(u32, u32)> = Vec::new();
+    let mut grid_parts = None;
+    if !small.is_empty() {
+        let (off, nb) = build_uniform(&small_x, &small_r, skin, periodicity, threads);
+        for a in 0..small.len() {
+            for e in off[a] as usize..off[a + 1] as usize {
+                pairs.push((small[a], small[nb[e] as usize]));
+            }
+        }
+        let r_small = small_r.iter().cloned().fold(0.0, f64::max);
+        let grid = CellGrid::new(&small_x, 2.0 * r_small + skin, periodicity);
+        let (start, members) = grid.bin(&small_x);
+        grid_parts = Some((grid, start, members, r_small));
+    }
+    let mut found: Vec<u32> = Vec::new();
+    let mut cells: Vec<usize> = Vec::new();
+    for (a, &l) in large.iter().enumerate() {
+        let xl = positions[l as usize];
+        let rl = radii[l as usize];
+        found.clear();
+        if let Some((grid, start, members, r_small)) = &grid_parts {
+            grid.cells_within(xl, rl + r_small + skin, &mut cells);
+            for &c in &cells {
+                for &k in &members[start[c] as usize..start[c + 1] as usize] {
+                    let d = periodicity.displacement(xl, small_x[k as usize]);
+                    let cut = rl + small_r[k as usize] + skin;
+                    if vec3::dot(d, d) < cut * cut {
+                        found.push(small[k as usize]);
+                    }
+                }
+            }
+        }
+        for &o in &large[a + 1..] {
+            let d = periodicity.displacement(xl, positions[o as usize]);
+            let cut = rl + radii[o as usize] + skin;
+            if vec3::dot(d, d) < cut * cut {
+                found.push(o);
+            }
+        }
+        found.sort_unstable();
+        found.dedup();
+        for &j in &found {
+            pairs.push(if l < j { (l, j) } else { (j, l) });
+        }
+    }
+    let mut offsets = vec![0u32; n + 1];
+    for &(a, _) in &pairs {
+        offsets[a as usize + 1] += 1;
+    }
+    for i in 0..n {
+        offsets[i + 1] += offsets[i];
+    }
+    let mut fill: Vec<u32> = offsets[..n].to_vec();
+    let mut neighbours = vec![0u32; offsets[n] as usize];
+    for &(a, b) in &pairs {
+        neighbours[fill[a as usize] as usize] = b;
+        fill[a as usize] += 1;
+    }
+    for i in 0..n {
+        neighbours[offsets[i] as usize..offsets[i + 1] as usize].sort_unstable();
+    }
+    (offsets, neighbours)
 }
 
 /// A spatial order of the particles: by cell of a grid of `cell`-sized cells (z, then y,
@@ -554,6 +669,37 @@ impl CellGrid {
         }
     }
 
+    /// The distinct cells that hold points within `reach` of `x` (the index box of
+    /// x +- reach, wrapped along periodic axes, clamped to the grid elsewhere), into `out`.
+    fn cells_within(&self, x: Vec3, reach: f64, out: &mut Vec<usize>) {
+        out.clear();
+        let mut ranges: [Vec<usize>; 3] = Default::default();
+        for k in 0..3 {
+            let m = self.dims[k] as i64;
+            let lo = ((x[k] - reach - self.origin[k]) * self.inv_size[k]).floor() as i64;
+            let hi = ((x[k] + reach - self.origin[k]) * self.inv_size[k]).floor() as i64;
+            if self.periodic[k] {
+                if hi - lo + 1 >= m {
+                    ranges[k] = (0..m as usize).collect();
+                } else {
+                    ranges[k] = (lo..=hi).map(|v| v.rem_euclid(m) as usize).collect();
+                }
+            } else {
+                // Points beyond the grid's box are binned into its edge cells.
+                let a = lo.clamp(0, m - 1) as usize;
+                let b = hi.clamp(0, m - 1) as usize;
+                ranges[k] = (a..=b).collect();
+            }
+        }
+        for &z in &ranges[2] {
+            for &y in &ranges[1] {
+                for &xx in &ranges[0] {
+                    out.push(xx + self.dims[0] * (y + self.dims[1] * z));
+                }
+            }
+        }
+    }
+
     #[inline(always)]
     fn cell_of(&self, x: Vec3) -> usize {
         let mut idx = [0usize; 3];
@@ -654,6 +800,48 @@ mod tests {
                 );
                 assert_eq!(list.shear.len(), list.len());
                 assert!(list.roll.is_empty());
+            }
+        }
+    }
+
+    #[test]
+    fn large_particles_match_brute_force() {
+        // Size ratios 17 and 1000 among small particles, open and periodic: the split
+        // search must find exactly the brute-force pairs.
+        for (ratio, periodic) in [
+            (17.0, [false; 3]),
+            (1000.0, [false; 3]),
+            (17.0, [true, false, true]),
+            (40.0, [true; 3]),
+        ] {
+            let mut x = pseudo_random(1500, 11);
+            let mut radii = vec![0.004; 1500];
+            let big: f64 = 0.004 * ratio;
+            // A few large ones, one near a face (it wraps when periodic).
+            x[0] = [0.5, 0.5, 0.5];
+            radii[0] = big.min(0.3);
+            x[700] = [0.02, 0.5, 0.98];
+            radii[700] = big.min(0.3) * 0.5;
+            x[1499] = [0.9, 0.1, 0.3];
+            radii[1499] = 0.1;
+            let p = Periodicity {
+                periodic,
+                min: [0.0; 3],
+                length: [1.0; 3],
+            };
+            assert!(large_radius_threshold(&radii) < 0.1);
+            for threads in [1, 2] {
+                let mut list = NeighbourList::default();
+                let kinds = HistoryKinds {
+                    shear: true,
+                    roll: false,
+                };
+                list.rebuild(&x, &radii, 0.002, &p, kinds, threads);
+                assert_eq!(
+                    pairs(&list),
+                    brute(&x, &radii, 0.002, &p),
+                    "ratio {ratio}, periodic {periodic:?}"
+                );
             }
         }
     }
