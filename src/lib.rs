@@ -9,6 +9,7 @@
 
 pub mod backends;
 pub mod bench;
+pub mod bodies;
 pub mod cli;
 pub mod compare;
 pub mod coupling;

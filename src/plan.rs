@@ -305,6 +305,8 @@ pub struct Plan {
     pub coupling: Option<CouplingPlan>,
     /// Particles never move (no DEM stage runs).
     pub frozen: bool,
+    /// The large bodies (`[[bodies]]`): particle ids 0.. in the initial particles.
+    pub bodies: Vec<crate::bodies::BodyPlan>,
 }
 
 /// What makes a valid scene unrunnable: a step beyond the stable limit. Exit code 2.
@@ -341,8 +343,18 @@ pub enum PlanError {
 impl Plan {
     /// Derives the plan of a validated scene (this inserts the particles).
     pub fn new(scene: &Scene) -> Result<Plan, PlanError> {
-        let initial = insert_particles(scene)?;
-        Plan::with_particles(scene, initial)
+        let bed = insert_particles(scene)?;
+        let materials = material_table(scene);
+        let (initial, left_out) = crate::bodies::with_bodies(scene, bed, |name| {
+            materials.index(name).unwrap_or(0)
+        });
+        let mut plan = Plan::with_particles(scene, initial)?;
+        if left_out > 0 {
+            plan.warnings.push(format!(
+                "{left_out} bed particles inserted inside a body were left out"
+            ));
+        }
+        Ok(plan)
     }
 
     /// As [`Plan::new`] with already inserted particles (a restart).
@@ -451,6 +463,7 @@ impl Plan {
             fluid,
             coupling,
             frozen,
+            bodies: crate::bodies::body_plans(scene),
         })
     }
 
@@ -550,6 +563,7 @@ impl Plan {
                 c.two_way
             );
         }
+        s.push_str(&crate::bodies::report(&self.bodies, self.coupling.is_some()));
         if !self.metrics.is_empty() {
             let names: Vec<&str> = self.metrics.iter().map(|m| m.name()).collect();
             let _ = writeln!(s, "metrics: {}", names.join(", "));
@@ -578,6 +592,17 @@ fn contact_plan(scene: &Scene, any_rolling: bool) -> ContactPlan {
         tangential_stiffness_ratio: scene.contact.tangential_stiffness_ratio,
         characteristic_velocity: scene.contact.characteristic_velocity,
         rolling_damping: scene.contact.rolling_damping,
+    }
+}
+
+/// The radii of the bed particles (those after the bodies), or of all particles when there
+/// is no bed.
+fn bed_radii<'a>(scene: &Scene, initial: &'a InitialParticles) -> &'a [f64] {
+    let nb = scene.bodies.len().min(initial.len());
+    if initial.len() > nb {
+        &initial.radius[nb..]
+    } else {
+        &initial.radius
     }
 }
 
@@ -676,7 +701,9 @@ fn dem_plan(
             ));
     }
     let steps = (scene.scene.duration / dt).round().max(1.0) as u64;
-    let r_max = initial.radius.iter().cloned().fold(0.0, f64::max);
+    // The skin is a fraction of the largest *bed* particle: one of a large body's diameter
+    // would make every bead's neighbour list huge.
+    let r_max = bed_radii(scene, initial).iter().cloned().fold(0.0, f64::max);
     let skin = scene.dem.skin * 2.0 * r_max;
     let threads = if scene.dem.threads == 0 {
         std::thread::available_parallelism()
@@ -836,7 +863,7 @@ fn fluid_plan(
         let c = scene.coupling.clone().unwrap_or_default();
         // Particle response time (Stokes) of the smallest particle.
         let d_min = 2.0 * initial.radius.iter().cloned().fold(f64::INFINITY, f64::min);
-        let d_max = 2.0 * initial.radius.iter().cloned().fold(0.0, f64::max);
+        let d_max = 2.0 * bed_radii(scene, initial).iter().cloned().fold(0.0, f64::max);
         let rho_p_min = initial
             .material
             .iter()

@@ -5,6 +5,7 @@
 //! Every default lives in this file, next to the key it belongs to (the `default_*`
 //! functions and `#[serde(default)]`), so that the README's table and the code agree.
 
+pub mod bodies;
 pub mod error;
 pub mod fluid;
 pub mod names;
@@ -39,6 +40,9 @@ pub struct Scene {
     pub material_pairs: Vec<MaterialPair>,
     #[serde(default)]
     pub particles: Vec<ParticleGroup>,
+    /// Large spheres among the particles (`[[bodies]]`, [`bodies::BodySpec`]).
+    #[serde(default)]
+    pub bodies: Vec<bodies::BodySpec>,
     #[serde(default)]
     pub contact: ContactSpec,
     #[serde(default)]

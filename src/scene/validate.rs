@@ -27,6 +27,7 @@ pub fn validate(scene: &Scene) -> Result<(), SceneError> {
     for (index, group) in scene.particles.iter().enumerate() {
         particle_group(&c, scene, index, group)?;
     }
+    super::bodies::validate(scene)?;
     contact(&c, &scene.contact)?;
     dem(&c, &scene.dem)?;
     output(&c, &scene.output)?;
