@@ -27,6 +27,7 @@ pub mod exchange;
 pub mod fields;
 pub mod forces;
 pub mod interpolate;
+pub mod large_body;
 pub mod void_fraction;
 
 pub use drag::{drag_coefficient, particle_reynolds, DragInput, DragLaw};
