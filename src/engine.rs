@@ -3,6 +3,7 @@
 //! frames and checkpoints, and returns the [`Summary`]. It knows the side traits, never a
 //! concrete solver's internals beyond construction.
 
+pub mod body_coupling;
 mod coupler;
 pub use coupler::{Coupler, CouplingLosses, COUPLING_STAGES};
 
@@ -512,6 +513,7 @@ fn run_coupled(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
             plan.gravity,
             grid.len(),
         )
+        .with_bodies(&plan.bodies)
     });
     let empty = EmptyExchange::new(grid.len());
     let mut observer = Observer::new(&plan.metrics);

@@ -75,6 +75,8 @@ pub struct Coupler {
     /// Seconds per coupling stage.
     pub seconds: [f64; 5],
     first: bool,
+    /// The large bodies' part of the step (scenes with `[[bodies]]` only).
+    bodies: Option<super::body_coupling::BodyCoupler>,
 }
 
 /// The forces a scene lists, decided once from the plan (no name is matched per particle).
@@ -290,21 +292,44 @@ impl Coupler {
             losses: CouplingLosses::default(),
             seconds: [0.0; 5],
             first: true,
+            bodies: None,
         }
+    }
+
+    /// Couples the large bodies of the plan too (nothing changes without any).
+    pub fn with_bodies(mut self, bodies: &[crate::bodies::BodyPlan]) -> Coupler {
+        if !bodies.is_empty() {
+            self.bodies = Some(super::body_coupling::BodyCoupler::new(
+                bodies,
+                self.plan.drag,
+            ));
+        }
+        self
     }
 
     /// The void fraction of the particles now (also the first call's "old" one).
     pub fn update_void_fraction<F: FluidSide + ?Sized>(&mut self, fluid: &F, s: &ParticleState) {
         let grid = fluid.grid();
         std::mem::swap(&mut self.eps, &mut self.eps_old);
+        // Bodies are spread by their own model, after the bed (with their radii zeroed).
+        let radii: &[f64] = match &mut self.bodies {
+            Some(b) => {
+                b.prepare(s);
+                &b.radii
+            }
+            None => &s.radius,
+        };
         spread_solid_volume_into(
             grid,
             self.plan.spreading,
             &s.position,
-            &s.radius,
+            radii,
             &mut self.solid,
         );
         self.losses.volume_outside += self.solid.report.volume_outside;
+        if let Some(b) = &mut self.bodies {
+            self.losses.volume_outside += b.spread(grid, s, &mut self.solid);
+        }
         if self.plan.smoothing_length > 0.0 {
             smooth_diffusion(
                 grid,
@@ -473,12 +498,46 @@ impl Coupler {
         if needs.virtual_mass {
             self.history.store(s);
         }
+        if let Some(b) = &mut self.bodies {
+            if frozen {
+                b.prepare(s);
+            }
+            b.forces(
+                &super::body_coupling::BodyFluid {
+                    grid: &grid,
+                    velocity: fluid.velocity(),
+                    pressure_gradient: fluid.pressure_gradient(),
+                    void_fraction: &self.eps,
+                    density: self.density,
+                    viscosity: self.viscosity,
+                    gravity: self.gravity,
+                    pressure_gradient_force: needs.pressure_gradient,
+                    buoyancy: needs.buoyancy,
+                },
+                s,
+                &self.solid.particle_cells,
+                super::body_coupling::BodyOutputs {
+                    drag_coefficient: &mut self.k_p,
+                    fluid_velocity: &mut self.uf,
+                    other: &mut self.other,
+                    exchange_other: &mut self.exchange_other,
+                },
+            );
+        }
         t = lap(&mut self.seconds[2], t);
 
         let load = FluidLoad {
             explicit: self.other.clone(),
             drag_coefficient: self.k_p.clone(),
             fluid_velocity: self.uf.clone(),
+            explicit_torque: match &self.bodies {
+                Some(b) => b.torque.clone(),
+                None => Vec::new(),
+            },
+        };
+        let exchange_cells = match &self.bodies {
+            Some(b) => &b.exchange_cells,
+            None => &self.solid.particle_cells,
         };
 
         // Momentum exchange back to the fluid.
@@ -491,7 +550,7 @@ impl Coupler {
                     velocity: &s.velocity,
                     fluid_velocity: &self.uf,
                     other_forces: &self.exchange_other,
-                    cells: &self.solid.particle_cells,
+                    cells: exchange_cells,
                 },
                 &mut self.fields,
             );

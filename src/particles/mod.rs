@@ -80,6 +80,9 @@ pub struct FluidLoad {
     pub explicit: Vec<Vec3>,
     pub drag_coefficient: Vec<f64>,
     pub fluid_velocity: Vec<Vec3>,
+    /// Fluid torque on each particle, N m (large bodies only); empty when no particle has
+    /// one. Applied when the plan integrates rotation.
+    pub explicit_torque: Vec<Vec3>,
 }
 
 /// Errors of the particle side (native or external). Exit code 1.

@@ -450,6 +450,11 @@ impl NativeDem {
             for (fi, fe) in self.force.iter_mut().zip(&f.explicit) {
                 vec3::add_assign(fi, *fe);
             }
+            if self.cfg.rotation {
+                for (ti, te) in self.torque.iter_mut().zip(&f.explicit_torque) {
+                    vec3::add_assign(ti, *te);
+                }
+            }
             *t = self.clock.record(Stage::FluidForces, *t);
         }
         self.diagnostics = ContactDiagnostics {

@@ -1,0 +1,298 @@
+//! The coupling step's part for large bodies (`[[bodies]]`): their volume in the void
+//! fraction (by their model's solid share), their drag coefficient, mean fluid velocity and
+//! torque from the per-cell coefficients of [`crate::coupling::large_body`], the pressure
+//! gradient and buoyancy over their volume, and the cells and weights K_c / K through which
+//! the exchange hands the fluid exactly minus their drag. Bodies are the particles with ids
+//! 0..n_bodies (the plan places them first); the native DEM may reorder rows, so their rows
+//! are looked up every step.
+//!
+//! The pressure-gradient and buoyancy forces act on the body's whole volume, so that a body
+//! at rest in a fluid at rest feels Archimedes' force exactly; the fluid the model keeps
+//! inside the body (eps of it) is carried by its own pressure gradient, as in model A. The
+//! virtual-mass, lift and viscous forces are not applied to bodies. The fluid receives the
+//! body's linear momentum exactly; the torque is not handed back (no angular-momentum
+//! source in the fluid equations).
+
+use crate::bodies::BodyPlan;
+use crate::coupling::drag::{drag_coefficient, DragInput, DragLaw};
+use crate::coupling::forces;
+use crate::coupling::large_body::{
+    binary_sauter_diameter, body_load, fictitious_coefficient, penalization_coefficient,
+    sphere_cell_volumes, BodyExchange,
+};
+use crate::coupling::void_fraction::{spread_solid_volume, ParticleCells, SolidVolume, Spreading};
+use crate::grid::{CellIndex, Grid};
+use crate::particles::ParticleState;
+use crate::scene::bodies::BodyModel;
+use crate::vec3::{self, Vec3};
+
+/// The fluid and coupling data the body forces read.
+pub struct BodyFluid<'a> {
+    pub grid: &'a Grid,
+    pub velocity: &'a [Vec3],
+    pub pressure_gradient: &'a [Vec3],
+    pub void_fraction: &'a [f64],
+    pub density: f64,
+    pub viscosity: f64,
+    pub gravity: Vec3,
+    pub pressure_gradient_force: bool,
+    pub buoyancy: bool,
+}
+
+/// What the body part writes into the coupler's per-particle arrays (by row).
+pub struct BodyOutputs<'a> {
+    pub drag_coefficient: &'a mut [f64],
+    pub fluid_velocity: &'a mut [Vec3],
+    pub other: &'a mut [Vec3],
+    pub exchange_other: &'a mut [Vec3],
+}
+
+/// Buffers and per-body state of the body coupling.
+pub struct BodyCoupler {
+    exchange: Vec<BodyExchange>,
+    /// Row of each body in the current state (usize::MAX: gone).
+    rows: Vec<usize>,
+    /// The state's radii with the bodies' set to zero (what the bed's kernel spreads).
+    pub radii: Vec<f64>,
+    /// Per body, its cells and its volume in each, m^3.
+    cells: Vec<Vec<(CellIndex, f64)>>,
+    /// Per body, K_c per cell of `cells`, kg/s.
+    k: Vec<Vec<f64>>,
+    /// The real particles' solid volume and sum of V_p / d_p per cell.
+    real_solid: Vec<f64>,
+    real_volume_over_d: Vec<f64>,
+    /// The exchange's cells and weights: the bed's, with each body's K_c / K.
+    pub exchange_cells: ParticleCells,
+    /// Fluid torque per row (zero for bed particles), N m.
+    pub torque: Vec<Vec3>,
+}
+
+impl BodyCoupler {
+    /// The coupling of `bodies`; `law` is the scene's drag law (big-particle bodies use it).
+    pub fn new(bodies: &[BodyPlan], law: DragLaw) -> BodyCoupler {
+        let exchange = bodies
+            .iter()
+            .map(|b| match b.model {
+                BodyModel::Fictitious | BodyModel::Auto => BodyExchange::Fictitious {
+                    d_fic: b.d_fic,
+                    alpha_fic: b.alpha_fic,
+                },
+                BodyModel::BigParticle => BodyExchange::BigParticle { law },
+                BodyModel::Penalization => BodyExchange::Penalization { eta: b.eta },
+            })
+            .collect::<Vec<_>>();
+        let n = exchange.len();
+        BodyCoupler {
+            exchange,
+            rows: vec![usize::MAX; n],
+            radii: Vec::new(),
+            cells: vec![Vec::new(); n],
+            k: vec![Vec::new(); n],
+            real_solid: Vec::new(),
+            real_volume_over_d: Vec::new(),
+            exchange_cells: ParticleCells::default(),
+            torque: Vec::new(),
+        }
+    }
+
+    /// Finds the bodies' rows and the radii the bed's kernel spreads.
+    pub fn prepare(&mut self, s: &ParticleState) {
+        let nb = self.exchange.len();
+        self.rows.iter_mut().for_each(|r| *r = usize::MAX);
+        self.radii.clear();
+        self.radii.extend_from_slice(&s.radius);
+        for (i, id) in s.id.iter().enumerate() {
+            if (id.0 as usize) < nb {
+                self.rows[id.0 as usize] = i;
+                self.radii[i] = 0.0;
+            }
+        }
+    }
+
+    /// After the bed was spread (with [`BodyCoupler::radii`]): keeps the bed's solid volume
+    /// and Sauter sums per cell, then adds each body's solid share. Returns the bodies'
+    /// volume outside the grid, m^3.
+    pub fn spread(&mut self, grid: &Grid, s: &ParticleState, solid: &mut SolidVolume) -> f64 {
+        self.real_solid.clone_from(&solid.solid_volume);
+        self.real_volume_over_d.clear();
+        self.real_volume_over_d.resize(grid.len(), 0.0);
+        let pc = &solid.particle_cells;
+        for p in 0..pc.len() {
+            let r = self.radii[p];
+            if r == 0.0 {
+                continue;
+            }
+            let v_over_d = forces::sphere_volume(2.0 * r) / (2.0 * r);
+            for (c, w) in pc.cells_of(p).iter().zip(pc.weights_of(p)) {
+                self.real_volume_over_d[c.0 as usize] += w * v_over_d;
+            }
+        }
+        let mut outside = 0.0;
+        for (b, model) in self.exchange.iter().enumerate() {
+            let cells = &mut self.cells[b];
+            let i = self.rows[b];
+            if i == usize::MAX {
+                cells.clear();
+                continue;
+            }
+            let (x, r) = (s.position[i], s.radius[i]);
+            match model {
+                BodyExchange::BigParticle { .. } => {
+                    let one = spread_solid_volume(grid, Spreading::BigParticle, &[x], &[r]);
+                    let v = forces::sphere_volume(2.0 * r);
+                    cells.clear();
+                    let pc = &one.particle_cells;
+                    for (c, w) in pc.cells_of(0).iter().zip(pc.weights_of(0)) {
+                        cells.push((*c, v * w));
+                    }
+                    outside += one.report.volume_outside;
+                }
+                _ => outside += sphere_cell_volumes(grid, x, r, cells),
+            }
+            let share = model.solid_share();
+            if share > 0.0 {
+                for (c, v) in cells.iter() {
+                    solid.solid_volume[c.0 as usize] += share * v;
+                }
+            }
+        }
+        outside
+    }
+
+    /// The bodies' drag, fluid velocity, torque and other forces into `out` (their rows),
+    /// and the exchange cells (the bed's `base` with each body's own).
+    pub fn forces(
+        &mut self,
+        f: &BodyFluid,
+        s: &ParticleState,
+        base: &ParticleCells,
+        out: BodyOutputs,
+    ) {
+        let grid = f.grid;
+        let v_cell = grid.cell_volume();
+        self.torque.clear();
+        self.torque.resize(s.len(), [0.0; 3]);
+        for (b, model) in self.exchange.iter().enumerate() {
+            let i = self.rows[b];
+            if i == usize::MAX {
+                continue;
+            }
+            let cells = &self.cells[b];
+            let k = &mut self.k[b];
+            k.clear();
+            let ub = s.velocity[i];
+            match *model {
+                BodyExchange::Fictitious { d_fic, alpha_fic } => {
+                    for (c, v) in cells {
+                        let c = c.0 as usize;
+                        let phi_r = self.real_solid[c] / v_cell;
+                        let phi_f = alpha_fic * v / v_cell;
+                        let d_r = if self.real_volume_over_d[c] > 0.0 {
+                            self.real_solid[c] / self.real_volume_over_d[c]
+                        } else {
+                            d_fic
+                        };
+                        let d = binary_sauter_diameter(phi_r, d_r, phi_f, d_fic);
+                        let slip = vec3::norm(vec3::sub(f.velocity[c], ub));
+                        k.push(fictitious_coefficient(
+                            f.void_fraction[c],
+                            slip,
+                            d,
+                            alpha_fic,
+                            *v,
+                            f.density,
+                            f.viscosity,
+                        ));
+                    }
+                }
+                BodyExchange::Penalization { eta } => {
+                    for (_, v) in cells {
+                        k.push(penalization_coefficient(f.density, eta, *v));
+                    }
+                }
+                BodyExchange::BigParticle { law } => {
+                    let total: f64 = cells.iter().map(|e| e.1).sum();
+                    let (mut u, mut eps) = ([0.0; 3], 0.0);
+                    for (c, v) in cells {
+                        vec3::add_assign(&mut u, vec3::scale(f.velocity[c.0 as usize], v / total));
+                        eps += f.void_fraction[c.0 as usize] * v / total;
+                    }
+                    let kb = if total > 0.0 {
+                        drag_coefficient(
+                            law,
+                            &DragInput {
+                                void_fraction: eps.clamp(1e-6, 1.0),
+                                slip_speed: vec3::norm(vec3::sub(u, ub)),
+                                diameter: 2.0 * s.radius[i],
+                                fluid_density: f.density,
+                                viscosity: f.viscosity,
+                            },
+                        )
+                    } else {
+                        0.0
+                    };
+                    for (_, v) in cells {
+                        k.push(kb * v / total);
+                    }
+                }
+            }
+            let load = body_load(
+                grid,
+                cells,
+                k,
+                f.velocity,
+                s.position[i],
+                ub,
+                s.angular_velocity[i],
+            );
+            out.drag_coefficient[i] = load.drag_coefficient;
+            out.fluid_velocity[i] = load.fluid_velocity;
+            self.torque[i] = load.torque;
+            let volume = forces::sphere_volume(2.0 * s.radius[i]);
+            let mut other = [0.0; 3];
+            if f.pressure_gradient_force {
+                for (c, v) in cells {
+                    vec3::add_assign(
+                        &mut other,
+                        forces::pressure_gradient_force(*v, f.pressure_gradient[c.0 as usize]),
+                    );
+                }
+            }
+            if f.buoyancy {
+                vec3::add_assign(
+                    &mut other,
+                    forces::buoyancy_force(f.density, volume, f.gravity),
+                );
+            }
+            out.other[i] = other;
+            out.exchange_other[i] = [0.0; 3];
+        }
+        // The exchange cells: the bed's, each body's segment replaced by K_c / K.
+        let mut body_of_row = vec![usize::MAX; s.len()];
+        for (b, &i) in self.rows.iter().enumerate() {
+            if i != usize::MAX {
+                body_of_row[i] = b;
+            }
+        }
+        let ex = &mut self.exchange_cells;
+        ex.offsets.clear();
+        ex.offsets.push(0);
+        ex.cells.clear();
+        ex.weights.clear();
+        for (p, &b) in body_of_row.iter().enumerate() {
+            if b == usize::MAX {
+                ex.cells.extend_from_slice(base.cells_of(p));
+                ex.weights.extend_from_slice(base.weights_of(p));
+            } else {
+                let kb: f64 = self.k[b].iter().sum();
+                if kb > 0.0 {
+                    for ((c, _), kc) in self.cells[b].iter().zip(&self.k[b]) {
+                        ex.cells.push(*c);
+                        ex.weights.push(kc / kb);
+                    }
+                }
+            }
+            ex.offsets.push(ex.cells.len());
+        }
+    }
+}
