@@ -75,9 +75,10 @@ pub fn with_bodies(
     for i in 0..bed.len() {
         let x = bed.position[i];
         let r = bed.radius[i];
-        let inside = scene.bodies.iter().any(|b| {
-            vec3::norm(vec3::sub(x, b.position)) < r + 0.5 * b.diameter
-        });
+        let inside = scene
+            .bodies
+            .iter()
+            .any(|b| vec3::norm(vec3::sub(x, b.position)) < r + 0.5 * b.diameter);
         if inside {
             left_out += 1;
             continue;
@@ -96,10 +97,9 @@ pub fn report(bodies: &[BodyPlan], has_fluid: bool) -> String {
     let mut s = String::new();
     for b in bodies {
         let params = match b.model {
-            BodyModel::Fictitious => format!(
-                "d_fic = {:.4e} m, alpha_fic = {}",
-                b.d_fic, b.alpha_fic
-            ),
+            BodyModel::Fictitious => {
+                format!("d_fic = {:.4e} m, alpha_fic = {}", b.d_fic, b.alpha_fic)
+            }
             BodyModel::Penalization => format!("eta = {:e} s", b.eta),
             BodyModel::BigParticle => "the scene's drag law at the body's diameter".into(),
             BodyModel::Auto => String::new(),
@@ -107,7 +107,11 @@ pub fn report(bodies: &[BodyPlan], has_fluid: bool) -> String {
         if has_fluid {
             s.push_str(&format!(
                 "body {} (particle id {}, d = {:.4e} m): model {} ({params}); {}\n",
-                b.id, b.id, 2.0 * b.radius, b.model, b.reason
+                b.id,
+                b.id,
+                2.0 * b.radius,
+                b.model,
+                b.reason
             ));
         } else {
             s.push_str(&format!(

@@ -345,9 +345,8 @@ impl Plan {
     pub fn new(scene: &Scene) -> Result<Plan, PlanError> {
         let bed = insert_particles(scene)?;
         let materials = material_table(scene);
-        let (initial, left_out) = crate::bodies::with_bodies(scene, bed, |name| {
-            materials.index(name).unwrap_or(0)
-        });
+        let (initial, left_out) =
+            crate::bodies::with_bodies(scene, bed, |name| materials.index(name).unwrap_or(0));
         let mut plan = Plan::with_particles(scene, initial)?;
         if left_out > 0 {
             plan.warnings.push(format!(
@@ -563,7 +562,10 @@ impl Plan {
                 c.two_way
             );
         }
-        s.push_str(&crate::bodies::report(&self.bodies, self.coupling.is_some()));
+        s.push_str(&crate::bodies::report(
+            &self.bodies,
+            self.coupling.is_some(),
+        ));
         if !self.metrics.is_empty() {
             let names: Vec<&str> = self.metrics.iter().map(|m| m.name()).collect();
             let _ = writeln!(s, "metrics: {}", names.join(", "));
@@ -703,7 +705,10 @@ fn dem_plan(
     let steps = (scene.scene.duration / dt).round().max(1.0) as u64;
     // The skin is a fraction of the largest *bed* particle: one of a large body's diameter
     // would make every bead's neighbour list huge.
-    let r_max = bed_radii(scene, initial).iter().cloned().fold(0.0, f64::max);
+    let r_max = bed_radii(scene, initial)
+        .iter()
+        .cloned()
+        .fold(0.0, f64::max);
     let skin = scene.dem.skin * 2.0 * r_max;
     let threads = if scene.dem.threads == 0 {
         std::thread::available_parallelism()
@@ -863,7 +868,15 @@ fn fluid_plan(
         let c = scene.coupling.clone().unwrap_or_default();
         // Particle response time (Stokes) of the smallest particle.
         let d_min = 2.0 * initial.radius.iter().cloned().fold(f64::INFINITY, f64::min);
-        let d_max = 2.0 * bed_radii(scene, initial).iter().cloned().fold(0.0, f64::max);
+        // The bed's largest particle (bodies have their own models): none without a bed.
+        let d_max = if scene.bodies.len() >= initial.len() {
+            0.0
+        } else {
+            2.0 * bed_radii(scene, initial)
+                .iter()
+                .cloned()
+                .fold(0.0, f64::max)
+        };
         let rho_p_min = initial
             .material
             .iter()

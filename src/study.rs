@@ -780,15 +780,23 @@ pub fn formula_reference(
     match formula {
         ReferenceFormula::SchillerNaumannTerminalVelocity => {
             let (rho, mu) = fluid()?;
-            let group = first_group()?;
-            let Some(Diameter::Fixed(d)) = group.diameter else {
-                return Err("particles.0.diameter is not one number".into());
+            // The particle with id 0, whose speed `terminal_velocity` is: the first body
+            // when there are bodies, else the first group's.
+            let (d, material) = match scene.bodies.first() {
+                Some(b) => (b.diameter, &b.material),
+                None => {
+                    let group = first_group()?;
+                    let Some(Diameter::Fixed(d)) = group.diameter else {
+                        return Err("particles.0.diameter is not one number".into());
+                    };
+                    (d, &group.material)
+                }
             };
             let rho_p = scene
                 .materials
-                .get(&group.material)
+                .get(material)
                 .map(|m| m.density)
-                .ok_or_else(|| format!("no material `{}`", group.material))?;
+                .ok_or_else(|| format!("no material `{material}`"))?;
             let g = crate::vec3::norm(scene.scene.gravity);
             Ok(schiller_naumann_terminal_velocity(rho_p, d, rho, mu, g))
         }

@@ -22,7 +22,7 @@ use crate::coupling::large_body::{
 };
 use crate::coupling::void_fraction::{spread_solid_volume, ParticleCells, SolidVolume, Spreading};
 use crate::grid::{CellIndex, Grid};
-use crate::particles::ParticleState;
+use crate::particles::{FluidLoad, ParticleState};
 use crate::scene::bodies::BodyModel;
 use crate::vec3::{self, Vec3};
 
@@ -250,7 +250,15 @@ impl BodyCoupler {
             self.torque[i] = load.torque;
             let volume = forces::sphere_volume(2.0 * s.radius[i]);
             let mut other = [0.0; 3];
-            if f.pressure_gradient_force {
+            let penalized = matches!(model, BodyExchange::Penalization { .. });
+            if penalized {
+                // The fluid fills the body and takes the pressure gradient itself; the body
+                // displaces it: Archimedes' force on the whole volume.
+                vec3::add_assign(
+                    &mut other,
+                    forces::buoyancy_force(f.density, volume, f.gravity),
+                );
+            } else if f.pressure_gradient_force {
                 for (c, v) in cells {
                     vec3::add_assign(
                         &mut other,
@@ -258,7 +266,7 @@ impl BodyCoupler {
                     );
                 }
             }
-            if f.buoyancy {
+            if f.buoyancy && !penalized {
                 vec3::add_assign(
                     &mut other,
                     forces::buoyancy_force(f.density, volume, f.gravity),
@@ -267,7 +275,86 @@ impl BodyCoupler {
             out.other[i] = other;
             out.exchange_other[i] = [0.0; 3];
         }
-        // The exchange cells: the bed's, each body's segment replaced by K_c / K.
+        self.exchange_rows(s, base);
+    }
+
+    /// After the fluid step (two-way coupling): the body's fluid force for the coming
+    /// interval, from the impulse the fluid has just taken from it, J = dt sum_c K_c (U - u_c')
+    /// (u_c' the fluid's new velocities), with the mass M = sum_c rho eps_c V_c of the fluid
+    /// the model keeps inside the body treated implicitly: body and inside fluid end the
+    /// step at the common velocity U' = (m U + G dt + M u' - J) / (m + M), G = m g + the
+    /// other fluid forces, u' the inside fluid's mean velocity. The force that gives the body
+    /// U' is F = [m (M (u' - U) / dt - J / dt) - M G] / (m + M). For M << m (a body in a gas)
+    /// F = sum_c K_c (u_c' - U), minus what the fluid received; for penalization (K -> inf,
+    /// M = rho V) it keeps the partitioned step stable whatever rho_s / rho (an explicit
+    /// F = -J / dt amplifies errors by -M / m a step and diverges for M >= m). The torque is
+    /// sum_c r_c x K_c (u_c' - U - w x r_c); the implicit coefficient is set to zero.
+    #[allow(clippy::too_many_arguments)]
+    pub fn after_fluid(
+        &self,
+        grid: &Grid,
+        velocity: &[Vec3],
+        void_fraction: &[f64],
+        density: f64,
+        gravity: Vec3,
+        dt: f64,
+        s: &ParticleState,
+        load: &mut FluidLoad,
+    ) {
+        for (b, &i) in self.rows.iter().enumerate() {
+            if i == usize::MAX {
+                continue;
+            }
+            let l = body_load(
+                grid,
+                &self.cells[b],
+                &self.k[b],
+                velocity,
+                s.position[i],
+                s.velocity[i],
+                s.angular_velocity[i],
+            );
+            let u = s.velocity[i];
+            let m = s.mass[i];
+            // Minus the fluid's received force: sum_c K_c (u_c' - U).
+            let drag = vec3::scale(vec3::sub(l.fluid_velocity, u), l.drag_coefficient);
+            // The fluid the step forced along: each cell's fluid mass times the fraction
+            // a / (1 + a), a = dt K_c / (rho eps V_cell), that the implicit drag moved to
+            // U (a whole cell even when the body covers a sliver of it, if K is stiff).
+            let v_cell = grid.cell_volume();
+            let (mut inside, mut mu) = (0.0, [0.0; 3]);
+            for ((c, _), kc) in self.cells[b].iter().zip(&self.k[b]) {
+                let cell_mass = density * void_fraction[c.0 as usize] * v_cell;
+                let a = dt * kc / cell_mass;
+                let mc = cell_mass * a / (1.0 + a);
+                inside += mc;
+                vec3::add_assign(&mut mu, vec3::scale(velocity[c.0 as usize], mc));
+            }
+            let other = load.explicit[i];
+            let force = if inside > 0.0 {
+                let mean = vec3::scale(mu, 1.0 / inside);
+                let g_total = vec3::add(vec3::scale(gravity, m), other);
+                let catch_up = vec3::scale(vec3::sub(mean, u), inside / dt);
+                vec3::scale(
+                    vec3::sub(
+                        vec3::scale(vec3::add(catch_up, drag), m),
+                        vec3::scale(g_total, inside),
+                    ),
+                    1.0 / (m + inside),
+                )
+            } else {
+                drag
+            };
+            load.drag_coefficient[i] = 0.0;
+            load.explicit[i] = vec3::add(other, force);
+            if !load.explicit_torque.is_empty() {
+                load.explicit_torque[i] = l.torque;
+            }
+        }
+    }
+
+    /// The exchange cells: the bed's `base`, each body's segment replaced by K_c / K.
+    fn exchange_rows(&mut self, s: &ParticleState, base: &ParticleCells) {
         let mut body_of_row = vec![usize::MAX; s.len()];
         for (b, &i) in self.rows.iter().enumerate() {
             if i != usize::MAX {

@@ -526,7 +526,7 @@ impl Coupler {
         }
         t = lap(&mut self.seconds[2], t);
 
-        let load = FluidLoad {
+        let mut load = FluidLoad {
             explicit: self.other.clone(),
             drag_coefficient: self.k_p.clone(),
             fluid_velocity: self.uf.clone(),
@@ -542,29 +542,46 @@ impl Coupler {
 
         // Momentum exchange back to the fluid.
         let report = if self.plan.two_way {
-            exchange_into(
-                &grid,
-                self.plan.exchange,
-                &ParticleExchange {
-                    drag_coefficient: &self.k_p,
-                    velocity: &s.velocity,
-                    fluid_velocity: &self.uf,
-                    other_forces: &self.exchange_other,
-                    cells: exchange_cells,
-                },
-                &mut self.fields,
-            );
-            t = lap(&mut self.seconds[3], t);
-            fluid.advance(
-                dt,
-                &FluidExchange {
-                    void_fraction: &self.eps,
-                    void_fraction_old: &self.eps_old,
-                    ksl: &self.fields.k_sl,
-                    particle_velocity: &self.fields.u_s,
-                    explicit_source: &self.fields.explicit_source,
-                },
-            )?
+            let report = {
+                exchange_into(
+                    &grid,
+                    self.plan.exchange,
+                    &ParticleExchange {
+                        drag_coefficient: &self.k_p,
+                        velocity: &s.velocity,
+                        fluid_velocity: &self.uf,
+                        other_forces: &self.exchange_other,
+                        cells: exchange_cells,
+                    },
+                    &mut self.fields,
+                );
+                t = lap(&mut self.seconds[3], t);
+                fluid.advance(
+                    dt,
+                    &FluidExchange {
+                        void_fraction: &self.eps,
+                        void_fraction_old: &self.eps_old,
+                        ksl: &self.fields.k_sl,
+                        particle_velocity: &self.fields.u_s,
+                        explicit_source: &self.fields.explicit_source,
+                    },
+                )?
+            };
+            // Bodies get exactly minus the impulse the fluid just took from them
+            // (body_coupling.rs: stiff penalization needs it).
+            if let Some(b) = &mut self.bodies {
+                b.after_fluid(
+                    &grid,
+                    fluid.velocity(),
+                    &self.eps,
+                    self.density,
+                    self.gravity,
+                    dt,
+                    s,
+                    &mut load,
+                );
+            }
+            report
         } else {
             t = lap(&mut self.seconds[3], t);
             fluid.advance(

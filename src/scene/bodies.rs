@@ -77,7 +77,10 @@ fn default_eta() -> f64 {
 
 /// The model a body uses in a scene, and why (what `fluidize check` prints).
 pub fn resolve_model(scene: &Scene, body: &BodySpec) -> (BodyModel, String) {
-    let has_bed = scene.particles.iter().any(|g| g.count > 0 || g.file.is_some());
+    let has_bed = scene
+        .particles
+        .iter()
+        .any(|g| g.count > 0 || g.file.is_some());
     let d_p = smallest_bed_diameter(scene);
     match body.model {
         BodyModel::Auto if !has_bed => (
@@ -216,7 +219,10 @@ pub fn validate(scene: &Scene) -> Result<(), SceneError> {
             }
         }
         let (model, _) = resolve_model(scene, b);
-        let has_bed = scene.particles.iter().any(|g| g.count > 0 || g.file.is_some());
+        let has_bed = scene
+            .particles
+            .iter()
+            .any(|g| g.count > 0 || g.file.is_some());
         match model {
             BodyModel::Penalization if has_bed => {
                 return Err(fail(
