@@ -321,26 +321,67 @@ impl BodyCoupler {
             // The fluid the step forced along: each cell's fluid mass times the fraction
             // a / (1 + a), a = dt K_c / (rho eps V_cell), that the implicit drag moved to
             // U (a whole cell even when the body covers a sliver of it, if K is stiff).
+            // On the staggered grid a face between a body cell and its neighbour carries
+            // half the cell's K, so the neighbours' fluid is partly forced too: each
+            // neighbour cell counts with half its mass per forced face (at most whole).
+            // Counting too much fluid is safe (the error then decays by -(M - M_true) /
+            // (m + M) a step); too little is not.
             let v_cell = grid.cell_volume();
             let (mut inside, mut mu) = (0.0, [0.0; 3]);
+            let set: std::collections::HashMap<u32, f64> = self.cells[b]
+                .iter()
+                .zip(&self.k[b])
+                .map(|((c, _), k)| (c.0, *k))
+                .collect();
+            let mut shell: std::collections::HashMap<u32, f64> = Default::default();
             for ((c, _), kc) in self.cells[b].iter().zip(&self.k[b]) {
                 let cell_mass = density * void_fraction[c.0 as usize] * v_cell;
                 let a = dt * kc / cell_mass;
-                let mc = cell_mass * a / (1.0 + a);
+                let fraction = a / (1.0 + a);
+                let mc = cell_mass * fraction;
                 inside += mc;
                 vec3::add_assign(&mut mu, vec3::scale(velocity[c.0 as usize], mc));
+                let ijk = grid.ijk(c.0 as usize);
+                for axis in 0..3 {
+                    for step in [-1i64, 1] {
+                        let mut n = ijk;
+                        let v = ijk[axis] as i64 + step;
+                        let len = grid.cells[axis] as i64;
+                        n[axis] = if grid.periodic[axis] {
+                            v.rem_euclid(len) as usize
+                        } else if (0..len).contains(&v) {
+                            v as usize
+                        } else {
+                            continue;
+                        };
+                        let nc = grid.index(n[0], n[1], n[2]) as u32;
+                        if !set.contains_key(&nc) {
+                            let a_face = 0.5 * a;
+                            *shell.entry(nc).or_insert(0.0) += 0.5 * a_face / (1.0 + a_face);
+                        }
+                    }
+                }
+            }
+            // The shell's fluid only weighs in the implicit mass (stability), not in the
+            // catch-up velocity: in a steady fall it moves slower than the body, and would
+            // otherwise bias the force balance.
+            let mut shell_mass = 0.0;
+            for (nc, share) in shell {
+                let cell_mass = density * void_fraction[nc as usize] * v_cell;
+                shell_mass += cell_mass * share.min(1.0);
             }
             let other = load.explicit[i];
             let force = if inside > 0.0 {
                 let mean = vec3::scale(mu, 1.0 / inside);
                 let g_total = vec3::add(vec3::scale(gravity, m), other);
                 let catch_up = vec3::scale(vec3::sub(mean, u), inside / dt);
+                let implicit = inside + shell_mass;
                 vec3::scale(
                     vec3::sub(
                         vec3::scale(vec3::add(catch_up, drag), m),
-                        vec3::scale(g_total, inside),
+                        vec3::scale(g_total, implicit),
                     ),
-                    1.0 / (m + inside),
+                    1.0 / (m + implicit),
                 )
             } else {
                 drag
