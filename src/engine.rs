@@ -183,6 +183,7 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
     }
     let mut dem_box = Dem::build(plan, opts)?;
     let mut observer = Observer::new(&plan.metrics);
+    observer.bodies = plan.bodies.len() as u64;
 
     let mut series: Option<TimeSeries> = None;
     let mut pvd: Option<PvdCollection> = None;
@@ -517,6 +518,7 @@ fn run_coupled(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
     });
     let empty = EmptyExchange::new(grid.len());
     let mut observer = Observer::new(&plan.metrics);
+    observer.bodies = plan.bodies.len() as u64;
     let mut series = if plan.output.csv {
         Some(TimeSeries::create(
             &out.join(TIME_SERIES_FILE),
@@ -545,6 +547,7 @@ fn run_coupled(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
     let density = fplan.config.density;
     let mut dp_sum = 0.0;
     let mut dp_count = 0u64;
+    let (mut body_height_sum, mut body_height_count) = (0.0, 0u64);
     let mut last_report: crate::fluid::FluidStepReport;
     let mut failure: Option<RunError> = None;
     let average_from = total / 2;
@@ -581,6 +584,13 @@ fn run_coupled(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
         if step >= average_from {
             dp_sum += dp;
             dp_count += 1;
+            if let (Some(d), false) = (&dem, plan.bodies.is_empty()) {
+                let s = d.side().state();
+                if let Some(k) = s.id.iter().position(|i| i.0 == 0) {
+                    body_height_sum += s.position[k][2] - plan.domain_min[2];
+                    body_height_count += 1;
+                }
+            }
         }
         if let Some(d) = &dem {
             observer.observe(
@@ -682,6 +692,12 @@ fn run_coupled(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
         dp_sum / dp_count as f64
     };
     coupled.insert("pressure_drop".to_string(), dp_mean);
+    if body_height_count > 0 {
+        coupled.insert(
+            "sphere_height_mean".to_string(),
+            body_height_sum / body_height_count as f64,
+        );
+    }
     let area = (grid.max[0] - grid.min[0]) * (grid.max[1] - grid.min[1]);
     let g = vec3::norm(plan.gravity);
     if let Some(d) = &dem {

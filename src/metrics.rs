@@ -29,6 +29,10 @@ pub struct Observer {
     rolling_time: Option<f64>,
     initial_energy: f64,
     worst_energy_drift: f64,
+    /// Particles with ids below this are large bodies (`[[bodies]]`): `bed_height` leaves
+    /// them out.
+    #[serde(default)]
+    pub bodies: u64,
 }
 
 /// The gravitational potential energy of the particles relative to the origin, J.
@@ -148,6 +152,10 @@ impl Observer {
                 MetricName::BounceCount => self.bounces as f64,
                 MetricName::SolidFraction => solid_fraction(s, domain_min, domain_max),
                 MetricName::KineticEnergy => kinetic_energy(s),
+                MetricName::BedHeight if self.bodies > 0 => {
+                    let bed = without_bodies(s, self.bodies);
+                    bed_height(&bed, domain_min[2])
+                }
                 MetricName::BedHeight => bed_height(s, domain_min[2]),
                 MetricName::ParticleCount => s.len() as f64,
                 MetricName::TerminalVelocity => {
@@ -162,13 +170,29 @@ impl Observer {
                 | MetricName::BuoyantWeightPerArea
                 | MetricName::VoidFractionMean
                 | MetricName::SuperficialVelocity
-                | MetricName::ChannelProfileError => {
+                | MetricName::ChannelProfileError
+                | MetricName::SphereHeightMean => {
                     coupled.get(m.name()).copied().unwrap_or(f64::NAN)
                 }
             };
             out.insert(m.name().to_string(), v);
         }
         out
+    }
+}
+
+/// The particles that are not large bodies (ids >= `bodies`).
+pub fn without_bodies(s: &ParticleState, bodies: u64) -> ParticleState {
+    let keep: Vec<usize> = (0..s.len()).filter(|&i| s.id[i].0 >= bodies).collect();
+    ParticleState {
+        id: keep.iter().map(|&i| s.id[i]).collect(),
+        position: keep.iter().map(|&i| s.position[i]).collect(),
+        velocity: keep.iter().map(|&i| s.velocity[i]).collect(),
+        angular_velocity: keep.iter().map(|&i| s.angular_velocity[i]).collect(),
+        radius: keep.iter().map(|&i| s.radius[i]).collect(),
+        mass: keep.iter().map(|&i| s.mass[i]).collect(),
+        inertia: keep.iter().map(|&i| s.inertia[i]).collect(),
+        material: keep.iter().map(|&i| s.material[i]).collect(),
     }
 }
 

@@ -614,13 +614,14 @@ pub fn formula_applies(formula: ReferenceFormula, scene: &Scene) -> Result<(), S
         ));
     }
     let needs_particle = formula != ReferenceFormula::ErgunPressureDrop;
-    if needs_particle && scene.particles.is_empty() {
+    if needs_particle && scene.particles.is_empty() && scene.bodies.is_empty() {
         return Err(format!(
             "{} needs particle 0: the scene has no [[particles]]",
             formula.name()
         ));
     }
     if formula == ReferenceFormula::SchillerNaumannTerminalVelocity
+        && scene.bodies.is_empty()
         && !matches!(scene.particles[0].diameter, Some(Diameter::Fixed(_)))
     {
         return Err(format!(

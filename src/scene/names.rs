@@ -184,6 +184,9 @@ named_enum!(
         /// cells of the last x column of |u_x - u_P(y)| / max u_P, with Poiseuille's profile
         /// u_P = 6 U y (h - y) / h^2 for the mean inflow velocity U through x_min.
         ChannelProfileError => "channel_profile_error",
+        /// Height of the first body's centre (`[[bodies]]`, particle id 0) averaged over the
+        /// second half of a coupled run, m above the domain's floor.
+        SphereHeightMean => "sphere_height_mean",
     }
 );
 
