@@ -1,0 +1,232 @@
+//! Large bodies among small particles (`[[bodies]]`): validation runs and bad input.
+//!
+//! - one large sphere settling in a viscous liquid with no bed (volume penalization),
+//!   `cases/large_sphere_settling.toml`, against Schiller & Naumann's force balance with
+//!   Di Felice's wall factor;
+//! - a light and a heavy 40 mm class sphere in a bubbling bed of glass beads
+//!   (`cases/large_sphere_light.toml`, `cases/large_sphere_heavy.toml`, fictitious particle
+//!   model), on a small, short version: the light one stays higher than the heavy one;
+//! - `fluidize check` names each body's model and why; bad bodies get clear errors.
+//!
+//! The exchange's balance with bodies present and the fixed body's drag against Ergun's
+//! are unit tests of `src/engine/body_coupling.rs` (they need no run).
+
+use fluidize::engine::{self, RunOptions};
+use fluidize::output::summary::Summary;
+use fluidize::plan::Plan;
+use fluidize::scene;
+use std::path::PathBuf;
+use std::process::Command;
+
+fn case(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("cases")
+        .join(format!("{name}.toml"))
+}
+
+fn run(name: &str, overrides: &[String]) -> Summary {
+    let scene = scene::load(&case(name), overrides).unwrap_or_else(|e| panic!("{name}: {e}"));
+    let plan = Plan::new(&scene).unwrap_or_else(|e| panic!("{name}: {e}"));
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let opts = RunOptions {
+        out_dir: dir.path().to_path_buf(),
+        quiet: true,
+        ..Default::default()
+    };
+    engine::run(&plan, &opts).unwrap_or_else(|e| panic!("{name} {overrides:?}: {e}"))
+}
+
+fn metric(s: &Summary, name: &str) -> f64 {
+    let v = s.metrics[name];
+    assert!(v.is_finite(), "{}: {name} = {v}", s.case);
+    v
+}
+
+/// Schiller & Naumann's terminal velocity, by bisection on
+/// (rho_s - rho) g V = 3 pi mu d v (1 + 0.15 Re^0.687).
+fn schiller_naumann(rho_s: f64, rho: f64, mu: f64, d: f64, g: f64) -> f64 {
+    let weight = (rho_s - rho) * g * std::f64::consts::PI / 6.0 * d.powi(3);
+    let f = |v: f64| {
+        let re = rho * v * d / mu;
+        3.0 * std::f64::consts::PI * mu * d * v * (1.0 + 0.15 * re.powf(0.687)) - weight
+    };
+    let (mut lo, mut hi) = (0.0, 10.0);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if f(mid) > 0.0 {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+#[test]
+fn penalized_sphere_settles_at_the_wall_corrected_schiller_naumann_speed() {
+    let s = run("large_sphere_settling", &[]);
+    let v = metric(&s, "terminal_velocity");
+    let (rho_s, rho, mu, d, wide) = (1500.0, 1000.0, 0.1, 0.01, 0.06);
+    let v_sn = schiller_naumann(rho_s, rho, mu, d, 9.81);
+    let re = rho * v_sn * d / mu;
+    // Wall factor of Di Felice (Int. J. Multiphase Flow 22, 1996) for a sphere in a tube,
+    // lambda = d / D: ((1 - lambda) / (1 - 0.33 lambda))^alpha,
+    // alpha = (3.3 + 0.085 Re) / (1 + 0.1 Re); the box's side stands in for D.
+    let lambda = d / wide;
+    let alpha = (3.3 + 0.085 * re) / (1.0 + 0.1 * re);
+    let wall = ((1.0 - lambda) / (1.0 - 0.33 * lambda)).powf(alpha);
+    let reference = v_sn * wall;
+    let error = (v - reference) / reference;
+    // Tolerance: the penalized surface is smeared over about half a cell on each side (the
+    // body's cut cells are forced whole, and the staggered faces next to them by half), so
+    // the sphere drags like one up to dx / 2 wider: d_eff / d = 1 + 1 / 8 at 4 cells per
+    // diameter, i.e. up to 12.5 % slower at fixed weight (drag ~ d at this Re). The study
+    // (README) shows this error falling from 24 % to 2 % between 3 and 6 cells per diameter.
+    assert!(
+        error.abs() < 0.125,
+        "terminal velocity {v:.4} m/s, Schiller-Naumann {v_sn:.4} x wall factor {wall:.3} = {reference:.4} m/s: error {error:+.3}"
+    );
+    // The smearing only ever slows the sphere.
+    assert!(v < reference * 1.02, "{v} vs {reference}");
+}
+
+/// The bed cases scaled down for a test: a 20 mm sphere in 5,460 beads 65 mm deep,
+/// 0.4 s at 0.2 of the Rayleigh time.
+fn small_bed() -> Vec<String> {
+    [
+        "domain.max=[0.05,0.025,0.15]",
+        "bodies.0.diameter=0.02",
+        "bodies.0.position=[0.025,0.0125,0.03]",
+        "particles.0.count=5460",
+        "particles.0.region={min=[0.0,0.0,0.0],max=[0.05,0.025,0.065]}",
+        "fluid.cells=[6,3,20]",
+        "dem.auto_fraction=0.2",
+        "scene.duration=0.4",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect()
+}
+
+#[test]
+fn light_sphere_stays_above_heavy_sphere_in_a_bubbling_bed() {
+    let light = run("large_sphere_light", &small_bed());
+    let heavy = run("large_sphere_heavy", &small_bed());
+    let hl = metric(&light, "sphere_height_mean");
+    let hh = metric(&heavy, "sphere_height_mean");
+    // Both start at 30 mm; the heavy one (1.61 x the bulk density) sinks to the floor
+    // (centre at its radius, 10 mm), the light one (0.75 x) does not.
+    assert!(hl > hh + 0.002, "light {hl:.4} m, heavy {hh:.4} m");
+    assert!(hh < 0.015, "heavy sphere at {hh:.4} m");
+    // The bed is fluidized: the pressure drop carries most of its buoyant weight.
+    let dp = metric(&light, "pressure_drop");
+    assert!(dp > 400.0, "pressure drop {dp} Pa");
+}
+
+fn fluidize(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_fluidize"))
+        .args(args)
+        .output()
+        .expect("fluidize runs")
+}
+
+#[test]
+fn check_names_each_body_model_and_why() {
+    let out = fluidize(&["check", case("large_sphere_light").to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}");
+    assert!(
+        text.contains("body 0 (particle id 0, d = 4.0000e-2 m): model fictitious (d_fic = 1.1500e-3 m, alpha_fic = 0.74); auto: a bed is present"),
+        "{text}"
+    );
+    let out = fluidize(&["check", case("large_sphere_settling").to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("model penalization (eta = 1e-5 s); chosen in the scene"),
+        "{text}"
+    );
+    let out = fluidize(&[
+        "check",
+        case("large_sphere_settling").to_str().unwrap(),
+        "--set",
+        "bodies.0.model=\"auto\"",
+    ]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("model penalization (eta = 1e-5 s); auto: no bed particles"),
+        "{text}"
+    );
+}
+
+/// `fluidize check` with overrides: exit 2 and the message's parts on stderr.
+fn refused(name: &str, set: &[&str], parts: &[&str]) {
+    let path = case(name);
+    let mut args = vec!["check", path.to_str().unwrap()];
+    for s in set {
+        args.push("--set");
+        args.push(s);
+    }
+    let out = fluidize(&args);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{set:?}: {err}");
+    for p in parts {
+        assert!(err.contains(p), "{set:?}: `{p}` not in: {err}");
+    }
+}
+
+#[test]
+fn bad_bodies_are_refused_with_clear_errors() {
+    refused(
+        "large_sphere_light",
+        &["bodies.0.position=[0.01,0.0225,0.05]"],
+        &[
+            "key `bodies.0.position` = [0.01, 0.0225, 0.05]",
+            "does not fit the domain along x: its centre must be in [0.02, 0.06]",
+        ],
+    );
+    refused(
+        "large_sphere_light",
+        &["bodies.0.diameter=0.05"],
+        &["key `bodies.0.position`", "does not fit the domain along y"],
+    );
+    refused(
+        "large_sphere_light",
+        &["bodies.0.alpha_fic=0.8"],
+        &["key `bodies.0.alpha_fic` = 0.8", "must be in (0, 0.7405]"],
+    );
+    refused(
+        "large_sphere_light",
+        &["bodies.0.d_fic=0.03"],
+        &["key `bodies.0.d_fic` = 0.03", "must be in (0, 0.02]"],
+    );
+    refused(
+        "large_sphere_light",
+        &["bodies.0.model=\"penalization\""],
+        &["key `bodies.0.model`", "with a bed use \"fictitious\" or \"big_particle\""],
+    );
+    refused(
+        "large_sphere_light",
+        &["bodies.0.model=\"fictitous\""],
+        &["bodies.0.model", "fictitious"],
+    );
+    refused(
+        "large_sphere_light",
+        &["bodies.0.material=\"spere\""],
+        &["key `bodies.0.material` = \"spere\"", "did you mean \"sphere\"?"],
+    );
+    refused(
+        "large_sphere_settling",
+        &["bodies.0.model=\"fictitious\""],
+        &["key `bodies.0.d_fic` = (missing)", "no bed particles"],
+    );
+    refused(
+        "large_sphere_settling",
+        &["bodies.0.eta=0"],
+        &["key `bodies.0.eta` = 0", "must be a finite number > 0"],
+    );
+    refused(
+        "large_sphere_settling",
+        &["walls=[{type=\"cylinder\",point=[0.03,0.03,0],axis=[0,0,1],radius=0.004}]"],
+        &["key `bodies.0.position`", "crosses walls.0"],
+    );
+}
