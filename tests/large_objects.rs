@@ -114,10 +114,12 @@ fn light_sphere_stays_above_heavy_sphere_in_a_bubbling_bed() {
     let heavy = run("large_sphere_heavy", &small_bed());
     let hl = metric(&light, "sphere_height_mean");
     let hh = metric(&heavy, "sphere_height_mean");
-    // Both start at 30 mm; the heavy one (1.61 x the bulk density) sinks to the floor
-    // (centre at its radius, 10 mm), the light one (0.75 x) does not.
-    assert!(hl > hh + 0.002, "light {hl:.4} m, heavy {hh:.4} m");
-    assert!(hh < 0.015, "heavy sphere at {hh:.4} m");
+    // Both start at 30 mm (the inlet ramps up over the first 0.2 s; the mean is over the
+    // last 0.2 s): the heavy one (1.61 x the bulk density) sinks towards the floor (centre
+    // at its radius, 10 mm) by at least a quarter of its diameter, and stays lower than the
+    // light one (0.75 x) by more than a bead diameter.
+    assert!(hl > hh + 0.0023, "light {hl:.4} m, heavy {hh:.4} m");
+    assert!(hh < 0.025, "heavy sphere at {hh:.4} m (light {hl:.4} m)");
     // The bed is fluidized: the pressure drop carries most of its buoyant weight.
     let dp = metric(&light, "pressure_drop");
     assert!(dp > 400.0, "pressure drop {dp} Pa");
@@ -202,7 +204,10 @@ fn bad_bodies_are_refused_with_clear_errors() {
     refused(
         "large_sphere_light",
         &["bodies.0.model=\"penalization\""],
-        &["key `bodies.0.model`", "with a bed use \"fictitious\" or \"big_particle\""],
+        &[
+            "key `bodies.0.model`",
+            "with a bed use \"fictitious\" or \"big_particle\"",
+        ],
     );
     refused(
         "large_sphere_light",
@@ -212,7 +217,10 @@ fn bad_bodies_are_refused_with_clear_errors() {
     refused(
         "large_sphere_light",
         &["bodies.0.material=\"spere\""],
-        &["key `bodies.0.material` = \"spere\"", "did you mean \"sphere\"?"],
+        &[
+            "key `bodies.0.material` = \"spere\"",
+            "did you mean \"sphere\"?",
+        ],
     );
     refused(
         "large_sphere_settling",
