@@ -370,5 +370,9 @@ fn print_models() {
     println!("contact.rolling:    {}", RollingModel::names().join(", "));
     println!("domain.faces.*:     {}", FaceKind::names().join(", "));
     println!("particles.placement: {}", Placement::names().join(", "));
+    println!(
+        "bodies.model:       {}",
+        crate::scene::bodies::BodyModel::names().join(", ")
+    );
     println!("scene.metrics:      {}", MetricName::names().join(", "));
 }

@@ -450,6 +450,10 @@ mod tests {
     /// A 40 mm body (id 0) at the centre of a 0.1 m box of 10 mm cells, with 2 mm bed
     /// particles on a 3 mm lattice around it (those inside it left out).
     fn scene(d_fic: f64) -> (Grid, ParticleState, BodyCoupler) {
+        scene_with(d_fic, BodyModel::Fictitious)
+    }
+
+    fn scene_with(d_fic: f64, model: BodyModel) -> (Grid, ParticleState, BodyCoupler) {
         let grid = Grid::new([0.0; 3], [0.1; 3], [10, 10, 10], [false; 3]);
         let mut s = ParticleState::default();
         let mut push = |x: Vec3, r: f64, v: Vec3| {
@@ -481,7 +485,7 @@ mod tests {
         let plan = BodyPlan {
             id: 0,
             radius: 0.02,
-            model: BodyModel::Fictitious,
+            model,
             reason: String::new(),
             d_fic,
             alpha_fic: 0.74,
@@ -566,9 +570,19 @@ mod tests {
 
     #[test]
     fn exchange_with_a_body_balances_to_round_off() {
-        // Sum of the drag on every particle (the body included) plus the fluid's total
-        // source is zero to round-off (the body's weights K_c / K carry exactly its drag).
-        let (grid, s, mut b) = scene(1e-3);
+        for model in [
+            BodyModel::Fictitious,
+            BodyModel::BigParticle,
+            BodyModel::Penalization,
+        ] {
+            balance(model);
+        }
+    }
+
+    /// Sum of the drag on every particle (the body included) plus the fluid's total source
+    /// is zero to round-off (the body's weights K_c / K carry exactly its drag).
+    fn balance(model: BodyModel) {
+        let (grid, s, mut b) = scene_with(1e-3, model);
         let st = step(&grid, &s, &mut b);
         let mut fields = ExchangeFields::default();
         let zero = vec![[0.0; 3]; s.len()];
@@ -597,18 +611,27 @@ mod tests {
         for a in 0..3 {
             assert!(
                 (particles[a] + fluid[a]).abs() < 1e-12 * scale,
-                "axis {a}: particles {} fluid {}",
+                "{model}, axis {a}: particles {} fluid {}",
                 particles[a],
                 fluid[a]
             );
         }
-        // The solid volume: bed + alpha_fic of the body, to round-off.
+        // The solid volume: bed + the body's solid share, to round-off.
         let bed: f64 = (1..s.len())
             .map(|i| forces::sphere_volume(2.0 * s.radius[i]))
             .sum();
         let body_v = forces::sphere_volume(0.04);
+        let share = match model {
+            BodyModel::Fictitious => 0.74,
+            BodyModel::BigParticle => 1.0,
+            _ => 0.0,
+        };
         let total: f64 = st.solid.solid_volume.iter().sum();
-        assert!((total - bed - 0.74 * body_v).abs() < 1e-12 * total);
+        assert!(
+            (total - bed - share * body_v).abs() < 1e-12 * total,
+            "{model}: {total} vs {}",
+            bed + share * body_v
+        );
         assert!(st.eps.iter().all(|e| *e >= 0.1));
     }
 
