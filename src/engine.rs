@@ -709,7 +709,8 @@ fn run_coupled(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
         }
         coupled.insert("buoyant_weight_per_area".to_string(), w / area);
         if let Some(c) = &coupler {
-            let h = plan.domain_min[2] + crate::metrics::bed_height(s, plan.domain_min[2]);
+            let bed = crate::metrics::without_bodies(s, plan.bodies.len() as u64);
+            let h = plan.domain_min[2] + crate::metrics::bed_height(&bed, plan.domain_min[2]);
             let (mut sum, mut n) = (0.0, 0usize);
             for (cell, e) in c.eps.iter().enumerate() {
                 if grid.centre(grid.ijk(cell))[2] < h {
