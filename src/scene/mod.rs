@@ -406,7 +406,8 @@ pub struct DemSpec {
     /// largest initial speed or the free-fall speed over the domain height, whichever is larger.
     #[serde(default)]
     pub impact_velocity: AutoOr,
-    /// Verlet skin as a fraction of the largest diameter. Default 0.1.
+    /// Verlet skin as a fraction of the largest bed particle diameter (`[[bodies]]` left
+    /// out). Default 0.1.
     #[serde(default = "default_skin")]
     pub skin: f64,
     /// Worker threads; 0 means all cores. Default 1.
