@@ -3,6 +3,7 @@
 //! frames and checkpoints, and returns the [`Summary`]. It knows the side traits, never a
 //! concrete solver's internals beyond construction.
 
+pub mod body_coupling;
 mod coupler;
 pub mod failure;
 pub use coupler::{Coupler, CouplingLosses, COUPLING_STAGES};
@@ -228,6 +229,7 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
     }
     let mut dem_box = Dem::build(plan, opts)?;
     let mut observer = Observer::new(&plan.metrics);
+    observer.bodies = plan.bodies.len() as u64;
 
     let mut series: Option<TimeSeries> = None;
     let mut pvd: Option<PvdCollection> = None;
@@ -668,9 +670,11 @@ fn run_coupled(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
             plan.gravity,
             grid.len(),
         )
+        .with_bodies(&plan.bodies)
     });
     let empty = EmptyExchange::new(grid.len());
     let mut observer = Observer::new(&plan.metrics);
+    observer.bodies = plan.bodies.len() as u64;
     let mut series = if plan.output.csv {
         Some(TimeSeries::create(
             &out.join(TIME_SERIES_FILE),
@@ -699,6 +703,7 @@ fn run_coupled(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
     let density = fplan.config.density;
     let mut dp_sum = 0.0;
     let mut dp_count = 0u64;
+    let (mut body_height_sum, mut body_height_count) = (0.0, 0u64);
     let mut last_report: crate::fluid::FluidStepReport;
     let mut failure: Option<RunError> = None;
     let mut diagnosis: Option<Failure> = None;
@@ -781,6 +786,13 @@ fn run_coupled(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
             dp_sum += dp;
             dp_count += 1;
             dp_samples.push(dp);
+            if let (Some(d), false) = (&dem, plan.bodies.is_empty()) {
+                let s = d.side().state();
+                if let Some(k) = s.id.iter().position(|i| i.0 == 0) {
+                    body_height_sum += s.position[k][2] - plan.domain_min[2];
+                    body_height_count += 1;
+                }
+            }
         }
         if let Some(d) = &dem {
             observer.observe(
@@ -894,6 +906,12 @@ fn run_coupled(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
             / (n - 1.0);
         coupled.insert("pressure_drop_std".to_string(), var.sqrt());
     }
+    if body_height_count > 0 {
+        coupled.insert(
+            "sphere_height_mean".to_string(),
+            body_height_sum / body_height_count as f64,
+        );
+    }
     let area = (grid.max[0] - grid.min[0]) * (grid.max[1] - grid.min[1]);
     let g = vec3::norm(plan.gravity);
     if let Some(d) = &dem {
@@ -905,7 +923,8 @@ fn run_coupled(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
         }
         coupled.insert("buoyant_weight_per_area".to_string(), w / area);
         if let Some(c) = &coupler {
-            let h = plan.domain_min[2] + crate::metrics::bed_height(s, plan.domain_min[2]);
+            let bed = crate::metrics::without_bodies(s, plan.bodies.len() as u64);
+            let h = plan.domain_min[2] + crate::metrics::bed_height(&bed, plan.domain_min[2]);
             let (mut sum, mut n) = (0.0, 0usize);
             for (cell, e) in c.eps.iter().enumerate() {
                 if grid.centre(grid.ijk(cell))[2] < h {

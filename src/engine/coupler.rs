@@ -79,6 +79,8 @@ pub struct Coupler {
     /// Seconds per coupling stage.
     pub seconds: [f64; 5],
     first: bool,
+    /// The large bodies' part of the step (scenes with `[[bodies]]` only).
+    bodies: Option<super::body_coupling::BodyCoupler>,
 }
 
 /// The forces a scene lists, decided once from the plan (no name is matched per particle).
@@ -296,21 +298,44 @@ impl Coupler {
             last_exchange_imbalance: f64::NAN,
             seconds: [0.0; 5],
             first: true,
+            bodies: None,
         }
+    }
+
+    /// Couples the large bodies of the plan too (nothing changes without any).
+    pub fn with_bodies(mut self, bodies: &[crate::bodies::BodyPlan]) -> Coupler {
+        if !bodies.is_empty() {
+            self.bodies = Some(super::body_coupling::BodyCoupler::new(
+                bodies,
+                self.plan.drag,
+            ));
+        }
+        self
     }
 
     /// The void fraction of the particles now (also the first call's "old" one).
     pub fn update_void_fraction<F: FluidSide + ?Sized>(&mut self, fluid: &F, s: &ParticleState) {
         let grid = fluid.grid();
         std::mem::swap(&mut self.eps, &mut self.eps_old);
+        // Bodies are spread by their own model, after the bed (with their radii zeroed).
+        let radii: &[f64] = match &mut self.bodies {
+            Some(b) => {
+                b.prepare(s);
+                &b.radii
+            }
+            None => &s.radius,
+        };
         spread_solid_volume_into(
             grid,
             self.plan.spreading,
             &s.position,
-            &s.radius,
+            radii,
             &mut self.solid,
         );
         self.losses.volume_outside += self.solid.report.volume_outside;
+        if let Some(b) = &mut self.bodies {
+            self.losses.volume_outside += b.spread(grid, s, &mut self.solid);
+        }
         if self.plan.smoothing_length > 0.0 {
             smooth_diffusion(
                 grid,
@@ -486,48 +511,100 @@ impl Coupler {
         if needs.virtual_mass {
             self.history.store(s);
         }
+        if let Some(b) = &mut self.bodies {
+            if frozen {
+                b.prepare(s);
+            }
+            b.forces(
+                &super::body_coupling::BodyFluid {
+                    grid: &grid,
+                    velocity: fluid.velocity(),
+                    pressure_gradient: fluid.pressure_gradient(),
+                    void_fraction: &self.eps,
+                    density: self.density,
+                    viscosity: self.viscosity,
+                    gravity: self.gravity,
+                    pressure_gradient_force: needs.pressure_gradient,
+                    buoyancy: needs.buoyancy,
+                },
+                s,
+                &self.solid.particle_cells,
+                super::body_coupling::BodyOutputs {
+                    drag_coefficient: &mut self.k_p,
+                    fluid_velocity: &mut self.uf,
+                    other: &mut self.other,
+                    exchange_other: &mut self.exchange_other,
+                },
+            );
+        }
         t = lap(&mut self.seconds[2], t);
 
-        let load = FluidLoad {
+        let mut load = FluidLoad {
             explicit: self.other.clone(),
             drag_coefficient: self.k_p.clone(),
             fluid_velocity: self.uf.clone(),
+            explicit_torque: match &self.bodies {
+                Some(b) => b.torque.clone(),
+                None => Vec::new(),
+            },
+        };
+        let exchange_cells = match &self.bodies {
+            Some(b) => &b.exchange_cells,
+            None => &self.solid.particle_cells,
         };
 
         // Momentum exchange back to the fluid.
         let report = if self.plan.two_way {
-            exchange_into(
-                &grid,
-                self.plan.exchange,
-                &ParticleExchange {
-                    drag_coefficient: &self.k_p,
-                    velocity: &s.velocity,
-                    fluid_velocity: &self.uf,
-                    other_forces: &self.exchange_other,
-                    cells: &self.solid.particle_cells,
-                },
-                &mut self.fields,
-            );
-            // What the fields put on the fluid against what the particles were given.
-            let on_fluid = crate::stability::force_on_fluid(&grid, &self.fields, fluid.velocity());
-            let mut on_particles = [0.0; 3];
-            for i in 0..n {
-                let drag = vec3::scale(vec3::sub(self.uf[i], s.velocity[i]), self.k_p[i]);
-                vec3::add_assign(&mut on_particles, vec3::add(drag, self.exchange_other[i]));
+            let report = {
+                exchange_into(
+                    &grid,
+                    self.plan.exchange,
+                    &ParticleExchange {
+                        drag_coefficient: &self.k_p,
+                        velocity: &s.velocity,
+                        fluid_velocity: &self.uf,
+                        other_forces: &self.exchange_other,
+                        cells: exchange_cells,
+                    },
+                    &mut self.fields,
+                );
+                // What the fields put on the fluid against what the particles were given.
+                let on_fluid =
+                    crate::stability::force_on_fluid(&grid, &self.fields, fluid.velocity());
+                let mut on_particles = [0.0; 3];
+                for i in 0..n {
+                    let drag = vec3::scale(vec3::sub(self.uf[i], s.velocity[i]), self.k_p[i]);
+                    vec3::add_assign(&mut on_particles, vec3::add(drag, self.exchange_other[i]));
+                }
+                self.last_exchange_imbalance =
+                    crate::stability::exchange_imbalance(on_fluid, on_particles);
+                t = lap(&mut self.seconds[3], t);
+                fluid.advance(
+                    dt,
+                    &FluidExchange {
+                        void_fraction: &self.eps,
+                        void_fraction_old: &self.eps_old,
+                        ksl: &self.fields.k_sl,
+                        particle_velocity: &self.fields.u_s,
+                        explicit_source: &self.fields.explicit_source,
+                    },
+                )?
+            };
+            // Bodies get exactly minus the impulse the fluid just took from them
+            // (body_coupling.rs: stiff penalization needs it).
+            if let Some(b) = &mut self.bodies {
+                b.after_fluid(
+                    &grid,
+                    fluid.velocity(),
+                    &self.eps,
+                    self.density,
+                    self.gravity,
+                    dt,
+                    s,
+                    &mut load,
+                );
             }
-            self.last_exchange_imbalance =
-                crate::stability::exchange_imbalance(on_fluid, on_particles);
-            t = lap(&mut self.seconds[3], t);
-            fluid.advance(
-                dt,
-                &FluidExchange {
-                    void_fraction: &self.eps,
-                    void_fraction_old: &self.eps_old,
-                    ksl: &self.fields.k_sl,
-                    particle_velocity: &self.fields.u_s,
-                    explicit_source: &self.fields.explicit_source,
-                },
-            )?
+            report
         } else {
             t = lap(&mut self.seconds[3], t);
             fluid.advance(

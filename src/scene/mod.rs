@@ -5,6 +5,7 @@
 //! Every default lives in this file, next to the key it belongs to (the `default_*`
 //! functions and `#[serde(default)]`), so that the README's table and the code agree.
 
+pub mod bodies;
 pub mod error;
 pub mod fluid;
 pub mod names;
@@ -39,6 +40,9 @@ pub struct Scene {
     pub material_pairs: Vec<MaterialPair>,
     #[serde(default)]
     pub particles: Vec<ParticleGroup>,
+    /// Large spheres among the particles (`[[bodies]]`, [`bodies::BodySpec`]).
+    #[serde(default)]
+    pub bodies: Vec<bodies::BodySpec>,
     #[serde(default)]
     pub contact: ContactSpec,
     #[serde(default)]
@@ -406,7 +410,8 @@ pub struct DemSpec {
     /// largest initial speed or the free-fall speed over the domain height, whichever is larger.
     #[serde(default)]
     pub impact_velocity: AutoOr,
-    /// Verlet skin as a fraction of the largest diameter. Default 0.1.
+    /// Verlet skin as a fraction of the largest bed particle diameter (`[[bodies]]` left
+    /// out). Default 0.1.
     #[serde(default = "default_skin")]
     pub skin: f64,
     /// Worker threads; 0 means all cores. Default 1.

@@ -79,6 +79,7 @@ pub fn exchange_rows(
         explicit: vec![[0.0; 3]; n],
         drag_coefficient: vec![0.0; n],
         fluid_velocity: vec![[0.0; 3]; n],
+        explicit_torque: Vec::new(),
     };
     let mut rows = Vec::new();
 

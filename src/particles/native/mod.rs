@@ -308,7 +308,15 @@ impl NativeDem {
         if n < 2 {
             return;
         }
-        let r_max = self.state.radius.iter().cloned().fold(0.0, f64::max);
+        // Cells sized by the small particles: large bodies would make them coarse.
+        let threshold = neighbour::large_radius_threshold(&self.state.radius);
+        let r_max = self
+            .state
+            .radius
+            .iter()
+            .cloned()
+            .filter(|r| *r <= threshold)
+            .fold(0.0, f64::max);
         let order = neighbour::spatial_order(
             &self.state.position,
             2.0 * r_max + self.cfg.skin,
@@ -466,6 +474,11 @@ impl NativeDem {
         if let Some(f) = &self.fluid {
             for (fi, fe) in self.force.iter_mut().zip(&f.explicit) {
                 vec3::add_assign(fi, *fe);
+            }
+            if self.cfg.rotation {
+                for (ti, te) in self.torque.iter_mut().zip(&f.explicit_torque) {
+                    vec3::add_assign(ti, *te);
+                }
             }
             *t = self.clock.record(Stage::FluidForces, *t);
         }
