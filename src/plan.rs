@@ -257,6 +257,9 @@ pub struct FluidPlan {
     pub limits: Vec<Limit>,
     /// The speed the CFL limit is computed from, m/s.
     pub reference_speed: f64,
+    /// `fluid.openfoam_case` resolved against the scene's folder: an OpenFOAM case whose
+    /// own mesh is the fluid (`--fluid openfoam` only).
+    pub openfoam_case: Option<std::path::PathBuf>,
 }
 
 /// The coupling models the scene chose.
@@ -1032,6 +1035,7 @@ fn fluid_plan(
             dem_steps_per_cfd,
             limits,
             reference_speed,
+            openfoam_case: f.openfoam_case.as_ref().map(|c| scene.base_dir().join(c)),
         },
         coupling.map(|c| c.0),
     ))

@@ -165,6 +165,16 @@ pub trait ParticleSide {
     fn removed(&self) -> u64;
     /// Sets the fluid forces for the following steps (arrays by the current dense index).
     fn set_fluid_load(&mut self, load: FluidLoad);
+    /// Removes the particles flagged in `gone` (by the current dense index) and counts them
+    /// in [`ParticleSide::removed`]; used when the fluid mesh lost them (an OpenFOAM case's
+    /// own mesh, `domain.on_exit = "remove"`). Sides that cannot remove on request say so.
+    fn remove_particles(&mut self, gone: &[bool]) -> Result<(), DemError> {
+        let _ = gone;
+        Err(DemError::External {
+            side: "liggghts",
+            message: "this particle side cannot remove particles on request in this version; set domain.on_exit = \"error\" or use the native particle side".into(),
+        })
+    }
     /// What exchanging with an external side cost, for summary.json's `exchange` (empty
     /// for a side in this process).
     fn exchange_cost(&self) -> Vec<(&'static str, f64)> {

@@ -45,6 +45,10 @@ pub struct FluidSpec {
     /// Regions whose cells are solid (no flow), e.g. outside a round pipe.
     #[serde(default)]
     pub solid: Vec<SolidRegion>,
+    /// An existing OpenFOAM case (folder, relative to the scene file) whose own mesh is the
+    /// fluid's, for `--fluid openfoam` ([`crate::backends::openfoam::mesh_coupler`]).
+    #[serde(default)]
+    pub openfoam_case: Option<String>,
 }
 
 fn default_cfl() -> f64 {

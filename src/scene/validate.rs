@@ -32,6 +32,7 @@ pub fn validate(scene: &Scene) -> Result<(), SceneError> {
     output(&c, &scene.output)?;
     fluid_section(&c, scene)?;
     coupling_section(&c, scene)?;
+    openfoam_case(&c, scene)?;
     study_section(&c, scene)
 }
 
@@ -740,6 +741,92 @@ fn fluid_section(c: &Checker, scene: &Scene) -> Check {
                 c.nonzero_vector(&format!("{key}.axis"), *axis)?;
                 c.number(&format!("{key}.radius"), *radius, Rule::Positive)?;
             }
+        }
+    }
+    Ok(())
+}
+
+/// `fluid.openfoam_case`: an existing OpenFOAM case folder with a mesh (or a blockMeshDict)
+/// and the initial U and p; on its mesh only the coupling models that need no structured
+/// grid are available (the centre void fraction, the cell's values, no smoothing, the
+/// pressure-gradient or buoyancy force), and no solid cells.
+fn openfoam_case(c: &Checker, scene: &Scene) -> Check {
+    use super::names::FluidForceName;
+    use crate::coupling::interpolate::InterpolationMethod;
+    use crate::coupling::void_fraction::VoidFractionModel;
+    let Some(f) = &scene.fluid else {
+        return Ok(());
+    };
+    let Some(case) = &f.openfoam_case else {
+        return Ok(());
+    };
+    let key = "fluid.openfoam_case";
+    let dir = scene.base_dir().join(case);
+    let shown = dir.display();
+    if !dir.is_dir() {
+        return Err(c.fail(
+            key,
+            quoted(case),
+            format!("an OpenFOAM case folder, relative to the scene file; {shown} is not a folder"),
+        ));
+    }
+    if !dir.join("constant/polyMesh").is_dir() && !dir.join("system/blockMeshDict").is_file() {
+        return Err(c.fail(
+            key,
+            quoted(case),
+            format!("an OpenFOAM case with its mesh: {shown} has neither constant/polyMesh nor system/blockMeshDict"),
+        ));
+    }
+    for field in ["0/U", "0/p"] {
+        if !dir.join(field).is_file() {
+            return Err(c.fail(
+                key,
+                quoted(case),
+                format!("the case needs its initial fields with the boundary conditions of its patches: {shown} has no {field}"),
+            ));
+        }
+    }
+    if !f.solid.is_empty() {
+        return Err(c.fail(
+            "fluid.solid",
+            format!("({} region(s))", f.solid.len()),
+            "solid cells are fluidize's grid; with fluid.openfoam_case the case's mesh is the fluid: remove fluid.solid",
+        ));
+    }
+    let Some(k) = &scene.coupling else {
+        return Ok(());
+    };
+    if k.void_fraction != VoidFractionModel::Centre {
+        return Err(c.fail(
+            "coupling.void_fraction",
+            quoted(k.void_fraction.name()),
+            "on an OpenFOAM case's own mesh (fluid.openfoam_case) only \"centre\" is available: each particle's volume into the cell OpenFOAM locates its centre in; the other models need fluidize's structured grid",
+        ));
+    }
+    if k.interpolation != InterpolationMethod::Cell {
+        return Err(c.fail(
+            "coupling.interpolation",
+            quoted(k.interpolation.name()),
+            "on an OpenFOAM case's own mesh (fluid.openfoam_case) only \"cell\" is available (the values of the cell holding the particle)",
+        ));
+    }
+    if k.smoothing_length != 0.0 {
+        return Err(c.fail(
+            "coupling.smoothing_length",
+            number(k.smoothing_length),
+            "smoothing works on fluidize's structured grid; with fluid.openfoam_case it must be 0",
+        ));
+    }
+    for (i, force) in k.forces.iter().enumerate() {
+        if !matches!(
+            force,
+            FluidForceName::PressureGradient | FluidForceName::Buoyancy
+        ) {
+            return Err(c.fail(
+                &format!("coupling.forces.{i}"),
+                quoted(force.name()),
+                "on an OpenFOAM case's own mesh (fluid.openfoam_case) the forces besides drag are \"pressure_gradient\" or \"buoyancy\"; the others need derived fields of fluidize's structured grid",
+            ));
         }
     }
     Ok(())

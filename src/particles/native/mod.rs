@@ -763,6 +763,13 @@ impl NativeDem {
                 time: self.time(),
             });
         }
+        self.drop_particles(&gone, count);
+        Ok(())
+    }
+
+    /// Drops the particles flagged in `gone` (`count` of them) and counts them as removed,
+    /// keeping the order of the others and their contact histories.
+    fn drop_particles(&mut self, gone: &[bool], count: usize) {
         self.removed += count as u64;
         let n = gone.len();
         let mut new_index = vec![u32::MAX; n];
@@ -835,7 +842,6 @@ impl NativeDem {
             .position(|i| i.0 == 0)
             .unwrap_or(usize::MAX);
         self.buffers.clear();
-        Ok(())
     }
 
     /// Saves the complete state (bit-exact restart) into a checkpoint.
@@ -1087,6 +1093,13 @@ impl ParticleSide for NativeDem {
     }
     fn removed(&self) -> u64 {
         self.removed
+    }
+    fn remove_particles(&mut self, gone: &[bool]) -> Result<(), DemError> {
+        let count = gone.iter().filter(|g| **g).count();
+        if gone.len() == self.state.len() && count > 0 {
+            self.drop_particles(gone, count);
+        }
+        Ok(())
     }
     fn set_fluid_load(&mut self, load: FluidLoad) {
         let n = self.state.len();
