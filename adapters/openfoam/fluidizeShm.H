@@ -62,6 +62,11 @@
     3. Step k = 1, 2, ...: fluidize writes its arrays, time, dt, n_points_used,
        then host_seq = k. The solver advances one step of dt, writes its
        arrays, then solver_seq = k + 1.
+       A request with dt = 0 (layout version 2) is a locate-only exchange:
+       the solver does not advance; it writes POINT_CELLS for the
+       n_points_used POINTS (the other arrays are left as they were), then
+       solver_seq = k + 1. fluidize uses it on an OpenFOAM case's own mesh to
+       find each particle's cell before the coupling step.
     4. Shutdown: fluidize writes status SHUTDOWN, then host_seq = k + 1; the
        solver writes its fields to the case, solver_status STOPPED, then
        solver_seq = k + 2, and exits 0.
@@ -76,7 +81,7 @@ namespace fluidizeShm
 {
 
 constexpr std::uint64_t MAGIC = 0x004d48535a444c46;
-constexpr std::uint32_t LAYOUT_VERSION = 1;
+constexpr std::uint32_t LAYOUT_VERSION = 2;
 constexpr std::uint64_t ALIGN = 64;
 constexpr std::uint64_t HEADER_BYTES = 1024;
 constexpr std::uint64_t MESSAGE_BYTES = 256;

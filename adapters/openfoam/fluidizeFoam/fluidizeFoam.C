@@ -275,6 +275,21 @@ int main(int argc, char* argv[])
         }
     };
 
+    // The cell of each point fluidize asked for (-1 outside every cell).
+    auto locatePoints = [&](const shm::Segment& s)
+    {
+        const std::uint64_t np = s.at<std::uint64_t>(shm::OFF_N_POINTS_USED);
+        const double* pts = s.array<double>(shm::ARRAY_POINTS);
+        std::int32_t* pc = s.array<std::int32_t>(shm::ARRAY_POINT_CELLS);
+        for (std::uint64_t i = 0; i < np; ++i)
+        {
+            pc[i] = std::int32_t
+            (
+                mesh.findCell(point(pts[3*i], pts[3*i + 1], pts[3*i + 2]))
+            );
+        }
+    };
+
     // What the step left: fields, point cells, flows, statistics.
     auto publish = [&](const shm::Segment& s)
     {
@@ -291,16 +306,7 @@ int main(int argc, char* argv[])
             }
             pp[i] = rho*p[i];
         }
-        const std::uint64_t np = s.at<std::uint64_t>(shm::OFF_N_POINTS_USED);
-        const double* pts = s.array<double>(shm::ARRAY_POINTS);
-        std::int32_t* pc = s.array<std::int32_t>(shm::ARRAY_POINT_CELLS);
-        for (std::uint64_t i = 0; i < np; ++i)
-        {
-            pc[i] = std::int32_t
-            (
-                mesh.findCell(point(pts[3*i], pts[3*i + 1], pts[3*i + 2]))
-            );
-        }
+        locatePoints(s);
         double* flow = s.array<double>(shm::ARRAY_PATCH_FLOW);
         for (int f = 0; f < 6; ++f)
         {
@@ -362,6 +368,14 @@ int main(int argc, char* argv[])
             Info<< "Shutdown asked by fluidize at t = " << runTime.timeName()
                 << endl;
             break;
+        }
+        if (s.at<double>(shm::OFF_DT) == 0)
+        {
+            // Locate-only exchange: the cells of the points, no step.
+            locatePoints(s);
+            seq += 1;
+            s.store(shm::OFF_SOLVER_SEQ, seq);
+            continue;
         }
         const double* e = s.array<double>(shm::ARRAY_VOID_FRACTION);
         const double* e0 = s.array<double>(shm::ARRAY_VOID_FRACTION_OLD);

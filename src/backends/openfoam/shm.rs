@@ -18,7 +18,7 @@ use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 pub const MAGIC: u64 = 0x004d48535a444c46;
-pub const LAYOUT_VERSION: u32 = 1;
+pub const LAYOUT_VERSION: u32 = 2;
 pub const ALIGN: u64 = 64;
 pub const HEADER_BYTES: u64 = 1024;
 pub const MESSAGE_BYTES: u64 = 256;
