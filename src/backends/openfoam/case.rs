@@ -137,7 +137,7 @@ pub fn write_case(
     Ok(())
 }
 
-fn header(class: &str, location: &str, object: &str) -> String {
+pub(super) fn header(class: &str, location: &str, object: &str) -> String {
     format!(
         "/* written by fluidize (export openfoam) for adapters/openfoam/fluidizeFoam */\n\
          FoamFile\n{{\n    version 2.0;\n    format ascii;\n    class {class};\n    location \"{location}\";\n    object {object};\n}}\n\n"
@@ -194,7 +194,7 @@ fn block_mesh_dict(config: &NativeFluidConfig, kinds: &[FaceKind; 6]) -> String 
     s
 }
 
-fn control_dict(dt: f64, steps: u64) -> String {
+pub(super) fn control_dict(dt: f64, steps: u64) -> String {
     let mut s = header("dictionary", "system", "controlDict");
     let _ = write!(
         s,
@@ -209,7 +209,7 @@ fn control_dict(dt: f64, steps: u64) -> String {
     s
 }
 
-fn fv_schemes() -> String {
+pub(super) fn fv_schemes() -> String {
     let mut s = header("dictionary", "system", "fvSchemes");
     s.push_str(
         "ddtSchemes { default Euler; }\n\
@@ -222,7 +222,7 @@ fn fv_schemes() -> String {
     s
 }
 
-fn fv_solution(config: &NativeFluidConfig) -> String {
+pub(super) fn fv_solution(config: &NativeFluidConfig) -> String {
     let mut s = header("dictionary", "system", "fvSolution");
     let _ = write!(
         s,
@@ -239,7 +239,7 @@ fn fv_solution(config: &NativeFluidConfig) -> String {
     s
 }
 
-fn transport_properties(config: &NativeFluidConfig) -> String {
+pub(super) fn transport_properties(config: &NativeFluidConfig) -> String {
     let mut s = header("dictionary", "constant", "transportProperties");
     let formulation = match config.formulation {
         Formulation::A => "A",

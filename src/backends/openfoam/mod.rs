@@ -6,6 +6,7 @@
 pub mod bench;
 pub mod case;
 pub mod fluid;
+pub mod mesh_coupler;
 pub mod shm;
 
 pub use fluid::{OpenFoamFluid, OpenFoamOptions};
