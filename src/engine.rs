@@ -5,6 +5,7 @@
 
 mod coupler;
 pub mod failure;
+mod foreign_mesh;
 pub use coupler::{Coupler, CouplingLosses, COUPLING_STAGES};
 
 use crate::backends::liggghts::{LibraryError, LiggghtsFiles, LiggghtsLibrary};
@@ -623,6 +624,9 @@ fn run_coupled(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
         });
     }
     let fplan = plan.fluid.as_ref().expect("run_coupled needs a fluid");
+    if let Some(case) = &fplan.openfoam_case {
+        return foreign_mesh::run(plan, opts, case);
+    }
     let dem_err = |source: DemError| RunError::Dem {
         source,
         out_dir: out.clone(),
