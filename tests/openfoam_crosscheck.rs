@@ -468,3 +468,173 @@ fn compare_runs_native_against_openfoam() {
     let json = std::fs::read_to_string(dir.path().join("compare.json")).unwrap();
     assert!(json.contains("openfoam"), "{json}");
 }
+
+// --- An existing OpenFOAM case with its own mesh (fluid.openfoam_case) ---
+
+/// cases/pipe_settling.toml: the settling sphere on the axis of the round pipe of
+/// cases/openfoam/round_pipe (blockMesh O-grid, 2,112 cells), OpenFOAM locating it each step.
+/// References: Schiller & Naumann's force balance (study.rs), v = 0.1373 m/s, within 2 % (the
+/// native settling-sphere validation's bound: the unresolved coupling's own error, the fluid
+/// the sphere drags along in its cell, is 1-2 %, and the pipe's wall factor, 0.8 % by
+/// Haberman & Sayre, is not modelled); and the native grid's run of the same sphere and fluid
+/// in its box (cases/settling_sphere.toml), within 1 %: the same physics in cells of 8.0
+/// against 8.9 mm^3 with walls more than 50 diameters away in both, so what differs is the
+/// small change of that self-dragged velocity with the cell, well under 1 %.
+#[test]
+fn pipe_case_on_its_own_mesh_settles_the_sphere_and_balances_the_exchange() {
+    if !openfoam_available("pipe_case_on_its_own_mesh_settles_the_sphere") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let scene = load("pipe_settling", &[]);
+    let o = run(
+        &scene,
+        FluidBackend::OpenFoam,
+        ParticleBackend::Native,
+        &dir.path().join("pipe"),
+    );
+    assert_eq!(o.backends.fluid, "openfoam");
+    assert_eq!(o.status, "completed");
+    // The case's own mesh, made by blockMesh in the copy.
+    let owner = std::fs::read_to_string(dir.path().join("pipe/openfoam/constant/polyMesh/owner"))
+        .expect("blockMesh wrote the mesh into OUT/openfoam");
+    assert!(owner.contains("nCells:2112"), "the round pipe's mesh");
+    assert!(dir.path().join("pipe/openfoam/log.fluidizeFoam").is_file());
+    // The sphere was located and its volume spread on that mesh, and the exchange balanced.
+    assert!(o.checks.void_fraction_min < 1.0 && o.checks.void_fraction_min > 0.999);
+    assert!(o.checks.volume_imbalance_max < 1e-9, "{:?}", o.checks);
+    assert!(o.checks.exchange_imbalance_max < 1e-12, "{:?}", o.checks);
+    assert!(o.checks.fluid_speed_max > 0.0, "two-way coupling moved the fluid");
+    let v = metric(&o, "terminal_velocity");
+    let sn = fluidize::study::schiller_naumann_terminal_velocity(3000.0, 1e-4, 10.0, 1e-4, 9.81);
+    let native = run(
+        &load("settling_sphere", &[]),
+        FluidBackend::Native,
+        ParticleBackend::Native,
+        &dir.path().join("native"),
+    );
+    let vn = metric(&native, "terminal_velocity");
+    eprintln!("pipe: {v:.6} m/s; Schiller-Naumann {sn:.6} m/s; native box {vn:.6} m/s");
+    assert!((v - sn).abs() < 0.02 * sn, "{v} m/s against Schiller-Naumann {sn} m/s");
+    assert!((v - vn).abs() < 0.01 * vn, "{v} m/s against the native grid's {vn} m/s");
+}
+
+#[test]
+fn particle_outside_the_case_mesh_is_an_error_or_removed_and_counted() {
+    if !openfoam_available("particle_outside_the_case_mesh") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    // A sphere in the box's corner: inside the DEM's domain, outside the pipe's mesh (and
+    // outside its cylinder wall, so that wall is dropped here).
+    let corner = [
+        "scene.duration=0.002",
+        "walls=[]",
+        "particles.0.region={min=[0.011949, 0.011949, 0.044949], max=[0.012051, 0.012051, 0.045051]}",
+    ];
+    let scene = load("pipe_settling", &corner);
+    let plan = Plan::new(&scene).expect("plan");
+    let opts = RunOptions {
+        out_dir: dir.path().join("error"),
+        quiet: true,
+        fluid: FluidBackend::OpenFoam,
+        ..Default::default()
+    };
+    let err = engine::run(&plan, &opts).unwrap_err().to_string();
+    assert!(
+        err.contains("particle 0") && err.contains("outside every cell of the OpenFOAM mesh"),
+        "{err}"
+    );
+    assert!(err.contains("domain.on_exit"), "{err}");
+    let mut removing = corner.to_vec();
+    removing.push("domain.on_exit=\"remove\"");
+    let o = run(
+        &load("pipe_settling", &removing),
+        FluidBackend::OpenFoam,
+        ParticleBackend::Native,
+        &dir.path().join("remove"),
+    );
+    assert_eq!(o.removed_particles, 1);
+    assert!(
+        o.warnings.iter().any(|w| w.contains("outside every cell")),
+        "{:?}",
+        o.warnings
+    );
+}
+
+#[test]
+fn bad_openfoam_case_path_names_the_file_key_and_value() {
+    let err = scene::load(
+        &case("pipe_settling"),
+        &["fluid.openfoam_case=\"openfoam/no_such_case\"".to_string()],
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("pipe_settling.toml"), "{err}");
+    assert!(err.contains("fluid.openfoam_case"), "{err}");
+    assert!(err.contains("openfoam/no_such_case"), "{err}");
+    assert!(err.contains("is not a folder"), "{err}");
+    // A folder that is no case (no mesh, no blockMeshDict).
+    let empty = tempfile::tempdir().unwrap();
+    let err = scene::load(
+        &case("pipe_settling"),
+        &[format!("fluid.openfoam_case=\"{}\"", empty.path().display())],
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        err.contains("neither constant/polyMesh nor system/blockMeshDict"),
+        "{err}"
+    );
+    // The command line exits non-zero with that message.
+    let out = fluidize()
+        .args(["check"])
+        .arg(case("pipe_settling"))
+        .args(["--set", "fluid.openfoam_case=\"openfoam/no_such_case\""])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("fluid.openfoam_case"), "{stderr}");
+}
+
+#[test]
+fn other_void_fraction_models_are_refused_on_a_case_mesh() {
+    for model in ["divided", "trilinear", "big_particle"] {
+        let err = scene::load(
+            &case("pipe_settling"),
+            &[format!("coupling.void_fraction=\"{model}\"")],
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            err.contains("coupling.void_fraction") && err.contains(model),
+            "{err}"
+        );
+        assert!(err.contains("only \"centre\""), "{err}");
+    }
+    let err = scene::load(
+        &case("pipe_settling"),
+        &["coupling.forces=[\"virtual_mass\"]".to_string()],
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("coupling.forces.0"), "{err}");
+}
+
+#[test]
+fn a_case_mesh_scene_is_refused_by_the_native_fluid() {
+    let scene = load("pipe_settling", &[]);
+    let plan = Plan::new(&scene).expect("plan");
+    let dir = tempfile::tempdir().unwrap();
+    let opts = RunOptions {
+        out_dir: dir.path().to_path_buf(),
+        quiet: true,
+        ..Default::default()
+    };
+    let err = engine::run(&plan, &opts).unwrap_err().to_string();
+    assert!(
+        err.contains("native fluid cannot use") && err.contains("--fluid openfoam"),
+        "{err}"
+    );
+}
