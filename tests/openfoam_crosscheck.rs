@@ -504,7 +504,10 @@ fn pipe_case_on_its_own_mesh_settles_the_sphere_and_balances_the_exchange() {
     assert!(o.checks.void_fraction_min < 1.0 && o.checks.void_fraction_min > 0.999);
     assert!(o.checks.volume_imbalance_max < 1e-9, "{:?}", o.checks);
     assert!(o.checks.exchange_imbalance_max < 1e-12, "{:?}", o.checks);
-    assert!(o.checks.fluid_speed_max > 0.0, "two-way coupling moved the fluid");
+    assert!(
+        o.checks.fluid_speed_max > 0.0,
+        "two-way coupling moved the fluid"
+    );
     let v = metric(&o, "terminal_velocity");
     let sn = fluidize::study::schiller_naumann_terminal_velocity(3000.0, 1e-4, 10.0, 1e-4, 9.81);
     let native = run(
@@ -515,8 +518,14 @@ fn pipe_case_on_its_own_mesh_settles_the_sphere_and_balances_the_exchange() {
     );
     let vn = metric(&native, "terminal_velocity");
     eprintln!("pipe: {v:.6} m/s; Schiller-Naumann {sn:.6} m/s; native box {vn:.6} m/s");
-    assert!((v - sn).abs() < 0.02 * sn, "{v} m/s against Schiller-Naumann {sn} m/s");
-    assert!((v - vn).abs() < 0.01 * vn, "{v} m/s against the native grid's {vn} m/s");
+    assert!(
+        (v - sn).abs() < 0.02 * sn,
+        "{v} m/s against Schiller-Naumann {sn} m/s"
+    );
+    assert!(
+        (v - vn).abs() < 0.01 * vn,
+        "{v} m/s against the native grid's {vn} m/s"
+    );
 }
 
 #[test]
@@ -578,7 +587,10 @@ fn bad_openfoam_case_path_names_the_file_key_and_value() {
     let empty = tempfile::tempdir().unwrap();
     let err = scene::load(
         &case("pipe_settling"),
-        &[format!("fluid.openfoam_case=\"{}\"", empty.path().display())],
+        &[format!(
+            "fluid.openfoam_case=\"{}\"",
+            empty.path().display()
+        )],
     )
     .unwrap_err()
     .to_string();

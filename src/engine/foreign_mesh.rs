@@ -8,8 +8,8 @@
 //! not in fluid VTK frames.
 
 use super::{
-    exchange_cost, failure, io, Dem, FluidBackend, RunError, RunOptions, COUPLED_COLUMNS,
-    PVD_FILE, SUMMARY_FILE, TIME_SERIES_FILE, TIME_SERIES_PLOT,
+    exchange_cost, failure, io, Dem, FluidBackend, RunError, RunOptions, COUPLED_COLUMNS, PVD_FILE,
+    SUMMARY_FILE, TIME_SERIES_FILE, TIME_SERIES_PLOT,
 };
 use crate::backends::openfoam::mesh_coupler::{MeshCoupler, MeshFluid, MESH_COUPLING_STAGES};
 use crate::backends::openfoam::{OpenFoamError, OpenFoamOptions};
@@ -134,7 +134,9 @@ pub(super) fn run(plan: &Plan, opts: &RunOptions, case: &Path) -> Result<Summary
                         particle: None,
                         cell: None,
                         limit: None,
-                        advice: "set domain.on_exit = \"remove\", or keep the particles inside the mesh".into(),
+                        advice:
+                            "set domain.on_exit = \"remove\", or keep the particles inside the mesh"
+                                .into(),
                         checkpoint: None,
                         checkpoint_contents: None,
                     });

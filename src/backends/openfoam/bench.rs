@@ -55,6 +55,14 @@ pub fn run(case: &Path, set: &[String], out: &Path) -> Result<FluidBenchReport, 
     let Some(f) = &plan0.fluid else {
         return Err(format!("{}: the scene has no [fluid]", case.display()));
     };
+    if let Some(of) = &f.openfoam_case {
+        return Err(format!(
+            "{}: fluid.openfoam_case = {}: the fluid benchmark compares the native fluid with OpenFOAM on the scene's grid, and this scene's fluid is an OpenFOAM case with its own mesh; time it with `fluidize run {} --fluid openfoam` (summary.json timing_s)",
+            case.display(),
+            of.display(),
+            case.display()
+        ));
+    }
     let mut set = set.to_vec();
     set.push(format!(
         "scene.duration={:e}",

@@ -340,6 +340,15 @@ pub fn export_command(case: &Path, set: &[String], dir: &Path) -> i32 {
         );
         return 2;
     };
+    if let Some(of) = &fplan.openfoam_case {
+        eprintln!(
+            "error: export openfoam {}: the scene's fluid is already an OpenFOAM case with its own mesh (fluid.openfoam_case = {}); `fluidize run {} --fluid openfoam` prepares it in OUT/openfoam",
+            case.display(),
+            of.display(),
+            case.display()
+        );
+        return 2;
+    }
     match write_case(&fplan.config, fplan.dt, fplan.steps, dir) {
         Ok(()) => {
             let c = fplan.config.grid.cells;

@@ -466,7 +466,11 @@ impl MeshCoupler {
                 self.plan.min_void_fraction,
                 &mut self.eps,
             );
-            let total: f64 = s.radius.iter().map(|r| forces::sphere_volume(2.0 * r)).sum();
+            let total: f64 = s
+                .radius
+                .iter()
+                .map(|r| forces::sphere_volume(2.0 * r))
+                .sum();
             let solid: f64 = self
                 .eps
                 .iter()
@@ -627,6 +631,56 @@ mod tests {
         // Volume bookkeeping: solid kept + lost = the particles' volume.
         let kept: f64 = eps.iter().zip(&volumes).map(|(e, v)| (1.0 - e) * v).sum();
         assert!((kept + lost - 3.0 * vp).abs() < 1e-22);
+    }
+
+    #[test]
+    fn prepare_case_keeps_an_existing_mesh_and_fields_and_adds_the_missing_ones() {
+        use crate::grid::Grid;
+        let src = tempfile::tempdir().unwrap();
+        let case = src.path();
+        std::fs::create_dir_all(case.join("constant/polyMesh")).unwrap();
+        std::fs::create_dir_all(case.join("0")).unwrap();
+        std::fs::write(
+            case.join("constant/polyMesh/owner"),
+            "FoamFile\n{\n    note \"nPoints:16  nCells:7  nFaces:30  nInternalFaces:6\";\n}\n",
+        )
+        .unwrap();
+        for f in ["U", "p", "eps"] {
+            std::fs::write(case.join("0").join(f), format!("// the case's own {f}\n")).unwrap();
+        }
+        std::fs::write(case.join("system_note"), "kept").unwrap();
+        let config = NativeFluidConfig::new(
+            Grid::new([0.0; 3], [1.0; 3], [1, 1, 7], [false; 3]),
+            10.0,
+            1e-4,
+        );
+        let out = tempfile::tempdir().unwrap();
+        let dest = out.path().join("openfoam");
+        // No blockMesh is needed (the mesh exists), so this runs without OpenFOAM.
+        assert_eq!(prepare_case(&config, case, 1e-3, 5, &dest).unwrap(), 7);
+        assert_eq!(
+            std::fs::read_to_string(dest.join("0/eps")).unwrap(),
+            "// the case's own eps\n"
+        );
+        assert!(std::fs::read_to_string(dest.join("0/U"))
+            .unwrap()
+            .contains("own U"));
+        for f in ["ksl", "Us", "source"] {
+            let text = std::fs::read_to_string(dest.join("0").join(f)).unwrap();
+            assert!(text.contains("zeroGradient") && text.contains(&format!("object {f};")));
+        }
+        for f in WRITTEN_FILES {
+            assert!(dest.join(f).is_file(), "{f}");
+        }
+        let control = std::fs::read_to_string(dest.join("system/controlDict")).unwrap();
+        assert!(control.contains("fluidizeFoam"), "{control}");
+        assert!(dest.join("system_note").is_file());
+        // A case without 0/p is refused, naming it.
+        std::fs::remove_file(case.join("0/p")).unwrap();
+        let e = prepare_case(&config, case, 1e-3, 5, &dest)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("0/p"), "{e}");
     }
 
     #[test]
