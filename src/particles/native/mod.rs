@@ -805,7 +805,7 @@ impl NativeDem {
             }
             offsets.push(neighbours.len() as u32);
         }
-        let reference: Vec<Vec3> = retain(&l.reference, &gone);
+        let reference: Vec<Vec3> = retain(&l.reference, gone);
         self.list = NeighbourList {
             offsets,
             neighbours,
@@ -815,25 +815,25 @@ impl NativeDem {
             builds: self.list.builds,
         };
         let s = &mut self.state;
-        s.id = retain(&s.id, &gone);
-        s.position = retain(&s.position, &gone);
-        s.velocity = retain(&s.velocity, &gone);
-        s.angular_velocity = retain(&s.angular_velocity, &gone);
-        s.radius = retain(&s.radius, &gone);
-        s.mass = retain(&s.mass, &gone);
-        s.inertia = retain(&s.inertia, &gone);
-        s.material = retain(&s.material, &gone);
-        self.force = retain(&self.force, &gone);
+        s.id = retain(&s.id, gone);
+        s.position = retain(&s.position, gone);
+        s.velocity = retain(&s.velocity, gone);
+        s.angular_velocity = retain(&s.angular_velocity, gone);
+        s.radius = retain(&s.radius, gone);
+        s.mass = retain(&s.mass, gone);
+        s.inertia = retain(&s.inertia, gone);
+        s.material = retain(&s.material, gone);
+        self.force = retain(&self.force, gone);
         if !self.torque.is_empty() {
-            self.torque = retain(&self.torque, &gone);
+            self.torque = retain(&self.torque, gone);
         }
-        self.inv_mass = retain(&self.inv_mass, &gone);
-        self.inv_inertia = retain(&self.inv_inertia, &gone);
+        self.inv_mass = retain(&self.inv_mass, gone);
+        self.inv_inertia = retain(&self.inv_inertia, gone);
         self.wall_list.remap(&new_index);
         if let Some(f) = &mut self.fluid {
-            f.explicit = retain(&f.explicit, &gone);
-            f.drag_coefficient = retain(&f.drag_coefficient, &gone);
-            f.fluid_velocity = retain(&f.fluid_velocity, &gone);
+            f.explicit = retain(&f.explicit, gone);
+            f.drag_coefficient = retain(&f.drag_coefficient, gone);
+            f.fluid_velocity = retain(&f.fluid_velocity, gone);
         }
         self.tracked = self
             .state
