@@ -8,6 +8,10 @@
 //! - the Ergun bed: pressure drop within 3 % of the native fluid's;
 //! - the settling sphere: terminal velocity within 2 % of the native fluid's, and the same
 //!   with LIGGGHTS as the particle side (`--fluid openfoam --particles liggghts`);
+//! - an existing OpenFOAM case with its own mesh (cases/pipe_settling.toml on
+//!   cases/openfoam/round_pipe): the sphere's terminal velocity against Schiller-Naumann and
+//!   the native grid, the exchange balanced; particles outside that mesh; a bad
+//!   `fluid.openfoam_case`, other void-fraction models and the native fluid refused;
 //! - the solver killed mid-run: reported within seconds with its log, segment removed;
 //!   the adapter missing: the error says how to build it.
 //!

@@ -1,6 +1,7 @@
 //! OpenFOAM as the fluid side: the case writer ([`case`]), the shared-memory exchange with
 //! our solver `fluidizeFoam` ([`shm`]), and [`OpenFoamFluid`], the [`crate::fluid::FluidSide`]
-//! that runs the solver as a child process ([`fluid`]). The solver and the layout document
+//! that runs the solver as a child process ([`fluid`]); an existing case with its own mesh as
+//! the fluid ([`mesh_coupler`]). The solver and the layout document
 //! live in adapters/openfoam (built by adapters/openfoam/build.sh).
 
 pub mod bench;
