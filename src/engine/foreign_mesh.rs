@@ -23,7 +23,7 @@ use crate::output::vtk::{write_particles_vtp, PvdCollection};
 use crate::particles::fmt_position;
 use crate::plan::Plan;
 use crate::scene::OnExit;
-use crate::stability::{Failure, RunChecks};
+use crate::stability::{BrokenLimit, Failure, RunChecks};
 use crate::vec3;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -37,6 +37,36 @@ fn fluid_error(e: OpenFoamError, out: &Path) -> RunError {
         }),
         out_dir: out.to_path_buf(),
     }
+}
+
+/// The run's speed bound checked on the OpenFOAM cells (the grid path's check, with the
+/// cell named by its index and centre in the case's mesh).
+fn fast_cell(fluid: &MeshFluid, plan: &Plan) -> Option<Failure> {
+    let bound = plan.stability.speed.value;
+    let (c, speed) = crate::stability::first_fast_cell(fluid.velocity(), bound)?;
+    let x = fluid.centres()[c];
+    let time = fluid.time();
+    let advice = "lower fluid.time_step or fluid.cfl (the plan sizes the CFD step on fluid.cells; make them as small as the mesh's smallest cells)".to_string();
+    Some(Failure {
+        kind: "fluid_speed_bound".into(),
+        time,
+        message: format!(
+            "fluid speed {speed:.4e} m/s in OpenFOAM cell {c} at {} m at t = {time:.6e} s is beyond the speed bound {bound:.4e} m/s ({}); the coupled solution is diverging: {advice}",
+            fmt_position(&x),
+            plan.stability.speed.detail
+        ),
+        particle: None,
+        cell: None,
+        limit: Some(BrokenLimit {
+            name: "fluid speed, m/s".into(),
+            value: bound,
+            observed: speed,
+            source: plan.stability.speed.detail.clone(),
+        }),
+        advice,
+        checkpoint: None,
+        checkpoint_contents: None,
+    })
 }
 
 /// Runs a scene whose fluid is the OpenFOAM case `case` with its own mesh.
@@ -193,6 +223,10 @@ pub(super) fn run(plan: &Plan, opts: &RunOptions, case: &Path) -> Result<Summary
         }
         checks.step();
         checks.fluid(fluid.velocity());
+        if let Some(f) = fast_cell(&fluid, plan) {
+            diagnosis = Some(f);
+            break;
+        }
         checks.particles(dem.side().state());
         if !matches!(dem, Dem::Native(_)) {
             let t = fluid.time();
