@@ -32,6 +32,8 @@
     fluidizeFoam -case DIR -shm PATH   coupled: each step's eps, K_sl, U_s,
                                        sources and dt come from fluidize
                                        through the segment of fluidizeShm.H
+                                       (a request with dt = 0 only locates
+                                       the points: POINTS -> POINT_CELLS)
     fluidizeFoam -case DIR             alone: eps = 1, no particles, the time
                                        loop of controlDict (fluid only)
 \*---------------------------------------------------------------------------*/
