@@ -654,3 +654,24 @@ fn a_case_mesh_scene_is_refused_by_the_native_fluid() {
         "{err}"
     );
 }
+
+#[test]
+fn explicit_exchange_balances_on_a_case_mesh() {
+    if !openfoam_available("explicit_exchange_balances_on_a_case_mesh") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let o = run(
+        &load(
+            "pipe_settling",
+            &["scene.duration=0.01", "coupling.exchange=\"explicit\""],
+        ),
+        FluidBackend::OpenFoam,
+        ParticleBackend::Native,
+        dir.path(),
+    );
+    assert_eq!(o.status, "completed");
+    // The drag goes back as an explicit source per cell volume: the same balance, to round-off.
+    assert!(o.checks.exchange_imbalance_max < 1e-12, "{:?}", o.checks);
+    assert!(o.checks.fluid_speed_max > 0.0, "the source moved the fluid");
+}
