@@ -776,6 +776,13 @@ impl NativeDem {
                 time: self.time(),
             });
         }
+        self.drop_particles(&gone, count);
+        Ok(())
+    }
+
+    /// Drops the particles flagged in `gone` (`count` of them) and counts them as removed,
+    /// keeping the order of the others and their contact histories.
+    fn drop_particles(&mut self, gone: &[bool], count: usize) {
         self.removed += count as u64;
         let n = gone.len();
         let mut new_index = vec![u32::MAX; n];
@@ -811,7 +818,7 @@ impl NativeDem {
             }
             offsets.push(neighbours.len() as u32);
         }
-        let reference: Vec<Vec3> = retain(&l.reference, &gone);
+        let reference: Vec<Vec3> = retain(&l.reference, gone);
         self.list = NeighbourList {
             offsets,
             neighbours,
@@ -821,25 +828,25 @@ impl NativeDem {
             builds: self.list.builds,
         };
         let s = &mut self.state;
-        s.id = retain(&s.id, &gone);
-        s.position = retain(&s.position, &gone);
-        s.velocity = retain(&s.velocity, &gone);
-        s.angular_velocity = retain(&s.angular_velocity, &gone);
-        s.radius = retain(&s.radius, &gone);
-        s.mass = retain(&s.mass, &gone);
-        s.inertia = retain(&s.inertia, &gone);
-        s.material = retain(&s.material, &gone);
-        self.force = retain(&self.force, &gone);
+        s.id = retain(&s.id, gone);
+        s.position = retain(&s.position, gone);
+        s.velocity = retain(&s.velocity, gone);
+        s.angular_velocity = retain(&s.angular_velocity, gone);
+        s.radius = retain(&s.radius, gone);
+        s.mass = retain(&s.mass, gone);
+        s.inertia = retain(&s.inertia, gone);
+        s.material = retain(&s.material, gone);
+        self.force = retain(&self.force, gone);
         if !self.torque.is_empty() {
-            self.torque = retain(&self.torque, &gone);
+            self.torque = retain(&self.torque, gone);
         }
-        self.inv_mass = retain(&self.inv_mass, &gone);
-        self.inv_inertia = retain(&self.inv_inertia, &gone);
+        self.inv_mass = retain(&self.inv_mass, gone);
+        self.inv_inertia = retain(&self.inv_inertia, gone);
         self.wall_list.remap(&new_index);
         if let Some(f) = &mut self.fluid {
-            f.explicit = retain(&f.explicit, &gone);
-            f.drag_coefficient = retain(&f.drag_coefficient, &gone);
-            f.fluid_velocity = retain(&f.fluid_velocity, &gone);
+            f.explicit = retain(&f.explicit, gone);
+            f.drag_coefficient = retain(&f.drag_coefficient, gone);
+            f.fluid_velocity = retain(&f.fluid_velocity, gone);
         }
         self.tracked = self
             .state
@@ -848,7 +855,6 @@ impl NativeDem {
             .position(|i| i.0 == 0)
             .unwrap_or(usize::MAX);
         self.buffers.clear();
-        Ok(())
     }
 
     /// Saves the complete state (bit-exact restart) into a checkpoint.
@@ -1100,6 +1106,13 @@ impl ParticleSide for NativeDem {
     }
     fn removed(&self) -> u64 {
         self.removed
+    }
+    fn remove_particles(&mut self, gone: &[bool]) -> Result<(), DemError> {
+        let count = gone.iter().filter(|g| **g).count();
+        if gone.len() == self.state.len() && count > 0 {
+            self.drop_particles(gone, count);
+        }
+        Ok(())
     }
     fn set_fluid_load(&mut self, load: FluidLoad) {
         let n = self.state.len();
