@@ -794,6 +794,13 @@ fn openfoam_case(c: &Checker, scene: &Scene) -> Check {
             "solid cells are fluidize's grid; with fluid.openfoam_case the case's mesh is the fluid: remove fluid.solid",
         ));
     }
+    if !scene.bodies.is_empty() {
+        return Err(c.fail(
+            "bodies",
+            format!("({} large bodies)", scene.bodies.len()),
+            "large bodies spread over fluidize's grid cells; with fluid.openfoam_case the case's mesh is the fluid: remove [[bodies]] or fluid.openfoam_case",
+        ));
+    }
     let Some(k) = &scene.coupling else {
         return Ok(());
     };

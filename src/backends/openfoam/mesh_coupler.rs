@@ -605,6 +605,7 @@ impl MeshCoupler {
                 explicit: other,
                 drag_coefficient: k_p,
                 fluid_velocity: uf,
+                explicit_torque: Vec::new(),
             },
             report,
         ))
