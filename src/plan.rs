@@ -57,6 +57,8 @@ pub enum Effect {
     LiftForce,
     /// The particles act back on the fluid (void fraction and momentum exchange).
     TwoWayCoupling,
+    /// Rigid clumps of spheres (`[[clumps]]`).
+    RigidClumps,
 }
 
 impl Effect {
@@ -79,6 +81,7 @@ impl Effect {
             Effect::VirtualMassForce => "virtual_mass_force",
             Effect::LiftForce => "lift_force",
             Effect::TwoWayCoupling => "two_way_coupling",
+            Effect::RigidClumps => "rigid_clumps",
         }
     }
 
@@ -106,6 +109,7 @@ impl Effect {
             Effect::VirtualMassForce => "coupling.forces lists virtual_mass",
             Effect::LiftForce => "coupling.forces lists lift",
             Effect::TwoWayCoupling => "coupling.two_way = true",
+            Effect::RigidClumps => "[[clumps]] are given: members contact as spheres, move as rigid bodies",
         }
     }
 }
@@ -307,6 +311,8 @@ pub struct Plan {
     pub frozen: bool,
     /// The large bodies (`[[bodies]]`): particle ids 0.. in the initial particles.
     pub bodies: Vec<crate::bodies::BodyPlan>,
+    /// The rigid clumps (`[[clumps]]`): templates and bodies, members among the particles.
+    pub clumps: crate::particles::native::clump::ClumpPlan,
 }
 
 /// What makes a valid scene unrunnable: a step beyond the stable limit. Exit code 2.
@@ -345,9 +351,14 @@ impl Plan {
     pub fn new(scene: &Scene) -> Result<Plan, PlanError> {
         let bed = insert_particles(scene)?;
         let materials = material_table(scene);
-        let (initial, left_out) =
+        let (mut initial, left_out) =
             crate::bodies::with_bodies(scene, bed, |name| materials.index(name).unwrap_or(0));
+        let clumps = crate::particles::native::clump::insert(scene, &mut initial, &materials)?;
         let mut plan = Plan::with_particles(scene, initial)?;
+        if !clumps.bodies.is_empty() {
+            plan.effects.push(Effect::RigidClumps);
+        }
+        plan.clumps = clumps;
         if left_out > 0 {
             plan.warnings.push(format!(
                 "{left_out} bed particles inserted inside a body were left out"
@@ -463,6 +474,7 @@ impl Plan {
             coupling,
             frozen,
             bodies: crate::bodies::body_plans(scene),
+            clumps: Default::default(),
         })
     }
 
@@ -566,6 +578,7 @@ impl Plan {
             &self.bodies,
             self.coupling.is_some(),
         ));
+        s.push_str(&crate::particles::native::clump::report(&self.clumps));
         if !self.metrics.is_empty() {
             let names: Vec<&str> = self.metrics.iter().map(|m| m.name()).collect();
             let _ = writeln!(s, "metrics: {}", names.join(", "));
@@ -1051,7 +1064,7 @@ fn fluid_plan(
 }
 
 /// Every effect, in report order.
-pub const ALL_EFFECTS: [Effect; 17] = [
+pub const ALL_EFFECTS: [Effect; 18] = [
     Effect::Gravity,
     Effect::NormalContact,
     Effect::TangentialFriction,
@@ -1069,6 +1082,7 @@ pub const ALL_EFFECTS: [Effect; 17] = [
     Effect::VirtualMassForce,
     Effect::LiftForce,
     Effect::TwoWayCoupling,
+    Effect::RigidClumps,
 ];
 
 fn material_table(scene: &Scene) -> MaterialTable {

@@ -671,7 +671,7 @@ fn read_file(
 // Random numbers
 
 /// A small seeded generator, so that insertion is reproducible without a dependency.
-mod rng {
+pub(crate) mod rng {
     /// splitmix64 (Steele, Lea & Flood 2014): seeds the main generator.
     fn splitmix64(state: &mut u64) -> u64 {
         *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);

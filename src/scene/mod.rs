@@ -6,6 +6,7 @@
 //! functions and `#[serde(default)]`), so that the README's table and the code agree.
 
 pub mod bodies;
+pub mod clump;
 pub mod error;
 pub mod fluid;
 pub mod names;
@@ -43,6 +44,9 @@ pub struct Scene {
     /// Large spheres among the particles (`[[bodies]]`, [`bodies::BodySpec`]).
     #[serde(default)]
     pub bodies: Vec<bodies::BodySpec>,
+    /// Rigid clumps of spheres (`[[clumps]]`, [`clump::ClumpSpec`]).
+    #[serde(default)]
+    pub clumps: Vec<clump::ClumpSpec>,
     #[serde(default)]
     pub contact: ContactSpec,
     #[serde(default)]

@@ -28,6 +28,7 @@ pub fn validate(scene: &Scene) -> Result<(), SceneError> {
         particle_group(&c, scene, index, group)?;
     }
     super::bodies::validate(scene)?;
+    super::clump::validate(scene)?;
     contact(&c, &scene.contact)?;
     dem(&c, &scene.dem)?;
     output(&c, &scene.output)?;

@@ -20,5 +20,11 @@ pub fn scene_steps(plan: &Plan) -> u64 {
 
 /// Writes `DIR/in.fluidize` and `DIR/particles.data` for the scene.
 pub fn export_deck(scene: &Scene, plan: &Plan, dir: &Path) -> Result<DeckFiles, LiggghtsError> {
+    if !plan.clumps.bodies.is_empty() {
+        return Err(LiggghtsError::Unsupported {
+            what: format!("{} rigid clumps ([[clumps]])", plan.clumps.bodies.len()),
+            why: "fluidize does not yet write LIGGGHTS multisphere templates; run the clumps with --particles native".into(),
+        });
+    }
     write_deck(scene, &plan.initial, plan.dem.dt, scene_steps(plan), dir)
 }

@@ -11,6 +11,7 @@
 //! rotation. With T threads the pair forces go to T private buffers summed in a fixed order,
 //! so results are bitwise reproducible for a given thread count.
 
+pub mod clump;
 pub mod contact;
 pub mod neighbour;
 pub mod walls;
@@ -121,6 +122,8 @@ pub struct NativeDem {
     tracked: usize,
     /// Fluid forces set by the engine (coupled scenes only).
     fluid: Option<FluidLoad>,
+    /// Rigid clumps, when the scene has `[[clumps]]` (their members are among the particles).
+    clumps: Option<clump::ClumpSet>,
 }
 
 /// Per-step contact statistics of a kernel pass.
@@ -232,6 +235,11 @@ impl NativeDem {
             removed: 0,
             tracked: if n > 0 { 0 } else { usize::MAX },
             fluid: None,
+            clumps: if plan.clumps.bodies.is_empty() {
+                None
+            } else {
+                Some(clump::ClumpSet::new(&plan.clumps))
+            },
             state,
             cfg,
         };
@@ -254,6 +262,11 @@ impl NativeDem {
     /// How many times the neighbour list was built.
     pub fn neighbour_builds(&self) -> u64 {
         self.list.builds
+    }
+
+    /// The rigid clumps, when the scene has any.
+    pub fn clumps(&self) -> Option<&clump::ClumpSet> {
+        self.clumps.as_ref()
     }
 
     /// The DEM time step, s.
@@ -281,6 +294,9 @@ impl NativeDem {
             kinds,
             self.cfg.threads,
         );
+        if let Some(c) = &self.clumps {
+            c.exclude_internal(&mut self.list, self.state.len());
+        }
         if !self.wall_geometry.is_empty() {
             self.wall_list.rebuild(
                 &self.wall_geometry,
@@ -325,6 +341,9 @@ impl NativeDem {
             self.list.renumber(&new_index);
         }
         self.wall_list.renumber(&new_index);
+        if let Some(c) = &mut self.clumps {
+            c.renumber(&new_index);
+        }
         let s = &mut self.state;
         s.id = permute(&s.id, &order);
         s.position = permute(&s.position, &order);
@@ -378,6 +397,20 @@ impl NativeDem {
         let half = 0.5 * dt;
         let mut t = Instant::now();
 
+        // Clumps: first half kick and drift of the bodies (members placed below).
+        if let Some(c) = &mut self.clumps {
+            let f = self.fluid.as_ref();
+            c.gather(
+                &self.state.position,
+                &self.state.velocity,
+                &self.force,
+                &self.torque,
+                f.map(|f| (&f.drag_coefficient[..], &f.fluid_velocity[..])),
+            );
+            c.kick(half, self.cfg.gravity);
+            c.drift(dt);
+        }
+
         // First half kick and drift.
         self.kick(half, true);
         for (x, v) in self.state.position.iter_mut().zip(&self.state.velocity) {
@@ -400,6 +433,15 @@ impl NativeDem {
             );
             t = self.clock.record(Stage::Rotation, t);
         }
+        if let Some(c) = &self.clumps {
+            let s = &mut self.state;
+            c.place_members(
+                &mut s.position,
+                &mut s.velocity,
+                &mut s.angular_velocity,
+                true,
+            );
+        }
         if self.cfg.any_open {
             self.remove_escaped();
             t = self.clock.record(Stage::OpenFaces, t);
@@ -418,6 +460,29 @@ impl NativeDem {
                 half,
             );
             self.clock.record(Stage::Rotation, t);
+        }
+        if let Some(c) = &mut self.clumps {
+            let f = self.fluid.as_ref();
+            c.gather(
+                &self.state.position,
+                &self.state.velocity,
+                &self.force,
+                &self.torque,
+                f.map(|f| (&f.drag_coefficient[..], &f.fluid_velocity[..])),
+            );
+            let g = if self.cfg.has_gravity {
+                self.cfg.gravity
+            } else {
+                [0.0; 3]
+            };
+            c.kick(half, g);
+            let s = &mut self.state;
+            c.place_members(
+                &mut s.position,
+                &mut s.velocity,
+                &mut s.angular_velocity,
+                false,
+            );
         }
         Ok(())
     }
@@ -829,6 +894,11 @@ impl NativeDem {
     /// Restores the state saved by [`NativeDem::save`] (same scene and plan).
     pub fn restore(&mut self, cp: &Checkpoint) -> Result<(), DemError> {
         use crate::vec3::unflatten;
+        if self.clumps.is_some() {
+            return Err(DemError::Checkpoint(
+                "a restart of a scene with [[clumps]] is not implemented (the checkpoint holds the member spheres, not the rigid bodies)".into(),
+            ));
+        }
         let e = |e: crate::output::OutputError| DemError::Checkpoint(e.to_string());
         let counters = cp.get_u64("dem.step").map_err(e)?;
         if counters.len() != 3 {
