@@ -507,6 +507,11 @@ impl ClumpSet {
         self.position.is_empty()
     }
 
+    /// The template (mass properties) of body `b`.
+    pub fn template_of(&self, b: usize) -> &Template {
+        &self.templates[self.template[b]]
+    }
+
     /// Angular velocity of body `b` in the space frame, rad/s.
     pub fn angular_velocity(&self, b: usize) -> Vec3 {
         let t = &self.templates[self.template[b]];
