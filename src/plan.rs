@@ -109,7 +109,9 @@ impl Effect {
             Effect::VirtualMassForce => "coupling.forces lists virtual_mass",
             Effect::LiftForce => "coupling.forces lists lift",
             Effect::TwoWayCoupling => "coupling.two_way = true",
-            Effect::RigidClumps => "[[clumps]] are given: members contact as spheres, move as rigid bodies",
+            Effect::RigidClumps => {
+                "[[clumps]] are given: members contact as spheres, move as rigid bodies"
+            }
         }
     }
 }

@@ -44,8 +44,8 @@ angular_velocity = [60.0, -40.0, 70.0]
 
 fn load(text: &str, overrides: &[&str]) -> Plan {
     let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
-    let sc = scene::from_str(text, Path::new("clumps_test.toml"), &o)
-        .unwrap_or_else(|e| panic!("{e}"));
+    let sc =
+        scene::from_str(text, Path::new("clumps_test.toml"), &o).unwrap_or_else(|e| panic!("{e}"));
     Plan::new(&sc).unwrap_or_else(|e| panic!("{e}"))
 }
 
@@ -121,14 +121,153 @@ fn free_triplet_conserves_angular_momentum_and_energy() {
     );
     eprintln!("body-frame angular momentum against RK4 of Euler's equations: {b1:.3e}, {b2:.3e} after {turn:.1} rad");
     // Its phase error grows as (omega dt)^2 (omega t): allow 10 times that product.
-    assert!(b1 < 10.0 * wdt1 * wdt1 * turn, "body-frame L off the reference by {b1:e}");
-    assert!((b1 / b2).log2() > 1.6, "body-frame error not second order: {b1:e}, {b2:e}");
-    assert!(l1 < 1e-10 && l2 < 1e-10, "angular momentum drift {l1:e}, {l2:e}");
-    assert!(e1 < wdt1 * wdt1, "energy error {e1:e} above (omega dt)^2 = {:e}", wdt1 * wdt1);
-    assert!(e1 > 0.0, "the energy is exactly constant: the rotation did not run?");
+    assert!(
+        b1 < 10.0 * wdt1 * wdt1 * turn,
+        "body-frame L off the reference by {b1:e}"
+    );
+    assert!(
+        (b1 / b2).log2() > 1.6,
+        "body-frame error not second order: {b1:e}, {b2:e}"
+    );
+    assert!(
+        l1 < 1e-10 && l2 < 1e-10,
+        "angular momentum drift {l1:e}, {l2:e}"
+    );
+    assert!(
+        e1 < wdt1 * wdt1,
+        "energy error {e1:e} above (omega dt)^2 = {:e}",
+        wdt1 * wdt1
+    );
+    assert!(
+        e1 > 0.0,
+        "the energy is exactly constant: the rotation did not run?"
+    );
     let order = (e1 / e2).log2();
     assert!(
         (1.6..2.4).contains(&order),
         "energy error order {order:.2} (expected 2: {e1:e} at dt, {e2:e} at dt/2)"
     );
+}
+
+/// Triplets of touching 4.8 mm spheres in a line-free triangle, dropped on the floor of a
+/// box (soft aluminium-like material so that the run is short).
+const DROP: &str = r#"
+[scene]
+name = "drop_triplet"
+duration = 0.4
+[domain]
+min = [-0.02, -0.02, 0.0]
+max = [0.02, 0.02, 0.04]
+[materials.alu]
+density = 2700.0
+youngs_modulus = 1e8
+poisson_ratio = 0.3
+restitution = 0.5
+friction = 0.4
+[[clumps]]
+name = "triplet"
+material = "alu"
+members = [
+  { offset = [0.0, 0.0, 0.0], diameter = 0.0048 },
+  { offset = [0.0048, 0.0, 0.0], diameter = 0.0048 },
+  { offset = [0.0024, 0.0041569219381653, 0.0], diameter = 0.0048 },
+]
+count = 1
+seed = 3
+region = { min = [-0.01, -0.01, 0.008], max = [0.01, 0.01, 0.025] }
+"#;
+
+/// A triplet dropped from ~1.5 cm comes to rest lying flat: the kinetic energy decays to
+/// below 1e-6 of the potential energy it fell through, no blow-up, and its centre of mass
+/// rests at one member radius above the floor within 1 % (the Hertz overlap under its weight
+/// is ~2.6 um, 0.1 % of the radius).
+#[test]
+fn dropped_triplet_comes_to_rest_flat() {
+    let plan = load(DROP, &[]);
+    assert!(plan.has(Effect::RigidClumps));
+    let mut dem = NativeDem::new(&plan).unwrap();
+    let z0 = dem.clumps().unwrap().position[0][2];
+    let t = dem.clumps().unwrap().template_of(0).clone();
+    let fall = t.mass * 9.81 * (z0 - 0.0024);
+    let steps = plan.dem.steps;
+    let mut peak: f64 = 0.0;
+    for _ in 0..40 {
+        dem.advance(steps / 40).unwrap();
+        let c = dem.clumps().unwrap();
+        let e = c.kinetic_energy();
+        assert!(
+            e.is_finite() && e < 1.01 * fall,
+            "kinetic energy {e:e} J above the fall's {fall:e} J"
+        );
+        peak = peak.max(e);
+    }
+    let c = dem.clumps().unwrap();
+    let e_end = c.kinetic_energy();
+    let z = c.position[0][2];
+    eprintln!("fall {fall:.3e} J, peak {peak:.3e} J, end {e_end:.3e} J, z {z:.5e} m");
+    assert!(peak > 0.5 * fall, "it never fell: peak {peak:e} J");
+    assert!(
+        e_end < 1e-6 * fall,
+        "still moving: {e_end:e} J of {fall:e} J"
+    );
+    assert!(
+        (z - 0.0024).abs() < 0.01 * 0.0024,
+        "centre of mass at {z} m, not lying flat at 0.0024 m"
+    );
+    // Three members on the floor, none with each other.
+    assert_eq!(dem.diagnostics().active_contacts, 3);
+}
+
+/// Members of one clump never contact each other: an overlapping triplet (members 10 %
+/// into each other) at rest, without gravity, clear of the walls, has no active contact and no elastic energy, and
+/// does not move; the same spheres as free particles would be three contacts.
+#[test]
+fn members_of_one_clump_never_touch() {
+    let text = DROP
+        .replace("offset = [0.0048, 0.0, 0.0]", "offset = [0.0043, 0.0, 0.0]")
+        .replace(
+            "offset = [0.0024, 0.0041569219381653, 0.0]",
+            "offset = [0.00215, 0.0037239092362730, 0.0]",
+        );
+    let plan = load(&text, &["scene.gravity=[0.0, 0.0, 0.0]"]);
+    assert!(plan.clumps.templates[0].method.starts_with("grid"));
+    let mut dem = NativeDem::new(&plan).unwrap();
+    let x0 = dem.state().position.clone();
+    dem.advance(1000).unwrap();
+    let d = dem.diagnostics();
+    assert_eq!(d.active_contacts, 0);
+    assert_eq!(d.elastic_energy, 0.0);
+    assert_eq!(
+        dem.state().position,
+        x0,
+        "the clump moved without any force"
+    );
+    let r = &plan.initial.radius;
+    let x = &plan.initial.position;
+    let overlapping = (0..3)
+        .flat_map(|i| (i + 1..3).map(move |j| (i, j)))
+        .filter(|&(i, j)| vec3::norm(vec3::sub(x[i], x[j])) < r[i] + r[j])
+        .count();
+    assert_eq!(
+        overlapping, 3,
+        "the test clump's members should overlap pairwise"
+    );
+}
+
+/// `fluidize check` lists each clump template (members, mass, inertia, method) and the
+/// model its bodies use with the reason.
+#[test]
+fn check_lists_the_clumps() {
+    let plan = load(DROP, &[]);
+    let report = plan.report();
+    for f in [
+        "clump `triplet`: 1 inserted, 3 members",
+        "mass 4.6904e-4 kg",
+        "principal inertia",
+        "exact sphere sum",
+        "model: rigid clump (why:",
+        "rigid_clumps",
+    ] {
+        assert!(report.contains(f), "check's report lacks {f:?}:\n{report}");
+    }
 }

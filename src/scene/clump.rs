@@ -136,11 +136,7 @@ pub fn validate(scene: &Scene) -> Result<(), SceneError> {
             }
         }
         let faces = scene.domain.faces.by_axis();
-        if faces
-            .iter()
-            .flatten()
-            .any(|f| *f != super::FaceKind::Wall)
-        {
+        if faces.iter().flatten().any(|f| *f != super::FaceKind::Wall) {
             return Err(bad(
                 scene,
                 format!("{key}"),

@@ -215,7 +215,11 @@ fn mass_moments(offsets: &[Vec3], radii: &[f64], density: f64) -> (f64, Vec3, [[
             let d2 = vec3::dot(d, d);
             for a in 0..3 {
                 for b in 0..3 {
-                    let own = if a == b { 0.4 * m * r * r + m * d2 } else { 0.0 };
+                    let own = if a == b {
+                        0.4 * m * r * r + m * d2
+                    } else {
+                        0.0
+                    };
                     tensor[a][b] += own - m * d[a] * d[b];
                 }
             }
@@ -376,12 +380,10 @@ pub fn insert(
             max: scene.domain.max,
         });
         // Centres where the bounding sphere fits in the region and the domain.
-        let lo: Vec3 = std::array::from_fn(|a| {
-            region.min[a].max(scene.domain.min[a]) + t.bounding_radius
-        });
-        let hi: Vec3 = std::array::from_fn(|a| {
-            region.max[a].min(scene.domain.max[a]) - t.bounding_radius
-        });
+        let lo: Vec3 =
+            std::array::from_fn(|a| region.min[a].max(scene.domain.min[a]) + t.bounding_radius);
+        let hi: Vec3 =
+            std::array::from_fn(|a| region.max[a].min(scene.domain.max[a]) - t.bounding_radius);
         if (0..3).any(|a| lo[a] > hi[a]) {
             return Err(SceneError::OutOfRange {
                 file: scene.source.clone(),
@@ -431,8 +433,10 @@ pub fn insert(
             let first = out.len();
             for (p, (d, r)) in members.iter().zip(t.offsets.iter().zip(&t.radii)) {
                 out.position.push(*p);
-                out.velocity
-                    .push(vec3::add(spec.velocity, vec3::cross(spec.angular_velocity, rotate(q, *d))));
+                out.velocity.push(vec3::add(
+                    spec.velocity,
+                    vec3::cross(spec.angular_velocity, rotate(q, *d)),
+                ));
                 out.angular_velocity.push(spec.angular_velocity);
                 out.radius.push(*r);
                 out.material.push(material);
@@ -637,7 +641,10 @@ impl ClumpSet {
                 self.velocity[b][a] =
                     (self.velocity[b][a] + h * (self.force[b][a] / m + gravity[a])) / denom;
             }
-            vec3::add_assign(&mut self.angular_momentum[b], vec3::scale(self.torque[b], h));
+            vec3::add_assign(
+                &mut self.angular_momentum[b],
+                vec3::scale(self.torque[b], h),
+            );
         }
     }
 
