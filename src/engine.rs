@@ -3,6 +3,7 @@
 //! frames and checkpoints, and returns the [`Summary`]. It knows the side traits, never a
 //! concrete solver's internals beyond construction.
 
+pub mod bed_stats;
 pub mod body_coupling;
 mod coupler;
 pub use coupler::{Coupler, CouplingLosses, COUPLING_STAGES};
@@ -551,6 +552,15 @@ fn run_coupled(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
     let mut last_report: crate::fluid::FluidStepReport;
     let mut failure: Option<RunError> = None;
     let average_from = total / 2;
+    // Bed height and plugs (bed_stats.rs), when the metrics ask for them.
+    let mut bed = bed_stats::BedStats::new(plan);
+    let mut bed_series = match (&bed, plan.output.csv) {
+        (Some(_), true) => Some(TimeSeries::create(
+            &out.join(bed_stats::BED_FILE),
+            &bed_stats::BED_COLUMNS,
+        )?),
+        _ => None,
+    };
     for step in 0..total {
         let result = match (&mut coupler, &dem) {
             (Some(c), Some(d)) => c
@@ -590,6 +600,13 @@ fn run_coupled(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
                     body_height_sum += s.position[k][2] - plan.domain_min[2];
                     body_height_count += 1;
                 }
+            }
+        }
+        if let (Some(b), Some(d)) = (&mut bed, &dem) {
+            let row = b.sample(d.side().state(), step >= average_from);
+            if let (Some(ts), true) = (&mut bed_series, (step + 1) % plan.output.sample_every == 0)
+            {
+                ts.row(&[fluid.time(), row[0], row[1], row[2]])?;
             }
         }
         if let Some(d) = &dem {
@@ -692,6 +709,16 @@ fn run_coupled(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
         dp_sum / dp_count as f64
     };
     coupled.insert("pressure_drop".to_string(), dp_mean);
+    if let Some(b) = &bed {
+        b.finish(&mut coupled);
+        if bed_series.is_some() {
+            plot::plot_time_series(
+                &out.join(bed_stats::BED_FILE),
+                &out.join(bed_stats::BED_PLOT),
+                &format!("{}: bed height and plugs", plan.name),
+            )?;
+        }
+    }
     if body_height_count > 0 {
         coupled.insert(
             "sphere_height_mean".to_string(),

@@ -171,7 +171,11 @@ impl Observer {
                 | MetricName::VoidFractionMean
                 | MetricName::SuperficialVelocity
                 | MetricName::ChannelProfileError
-                | MetricName::SphereHeightMean => {
+                | MetricName::SphereHeightMean
+                | MetricName::BedHeightMean
+                | MetricName::BedHeightStd
+                | MetricName::PlugCountMean
+                | MetricName::PlugLengthMean => {
                     coupled.get(m.name()).copied().unwrap_or(f64::NAN)
                 }
             };

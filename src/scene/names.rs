@@ -187,6 +187,16 @@ named_enum!(
         /// Height of the first body's centre (`[[bodies]]`, particle id 0) averaged over the
         /// second half of a coupled run, m above the domain's floor.
         SphereHeightMean => "sphere_height_mean",
+        /// Bed height (as `bed_height`) averaged over the CFD steps of the second half of a
+        /// coupled run, m.
+        BedHeightMean => "bed_height_mean",
+        /// Standard deviation of the bed height over the same samples, m.
+        BedHeightStd => "bed_height_std",
+        /// Number of plugs (axial runs of one-diameter slices with solid fraction >= 0.4)
+        /// per sample over the second half of a coupled run.
+        PlugCountMean => "plug_count_mean",
+        /// Mean length of those plugs, m (NaN without any).
+        PlugLengthMean => "plug_length_mean",
     }
 );
 
