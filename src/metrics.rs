@@ -175,9 +175,7 @@ impl Observer {
                 | MetricName::BedHeightMean
                 | MetricName::BedHeightStd
                 | MetricName::PlugCountMean
-                | MetricName::PlugLengthMean => {
-                    coupled.get(m.name()).copied().unwrap_or(f64::NAN)
-                }
+                | MetricName::PlugLengthMean => coupled.get(m.name()).copied().unwrap_or(f64::NAN),
             };
             out.insert(m.name().to_string(), v);
         }

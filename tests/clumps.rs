@@ -271,3 +271,69 @@ fn check_lists_the_clumps() {
         assert!(report.contains(f), "check's report lacks {f:?}:\n{report}");
     }
 }
+
+/// The pipe case shortened to 0.8 s with the inlet raised to 0.3 m/s (ramped over 0.3 s),
+/// against the same run without flow. Reference: a fluidized bed's weight is carried by the
+/// fluid, so the pressure drop equals the buoyant weight N (rho_p - rho) g V_p over the flow
+/// area (the 21 open cells of the 5 x 5 grid inside the pipe); within 5 %, as for the
+/// fluidized-bed case (cases/fluidized_bed.toml). And the bed expands: its mean height over
+/// the second half is at least 1.3 times the settled one (measured 1.83 times; the bound
+/// only says "clearly expanded", well above the 0.5 % spread of the settled bed's height).
+#[test]
+fn triplet_bed_in_the_pipe_fluidizes() {
+    let case = Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/triplets_pipe.toml");
+    let run = |u: f64| {
+        let o = vec![
+            "scene.duration=0.8".to_string(),
+            format!("fluid.boundaries.z_min.velocity=[0.0, 0.0, {u}]"),
+            "fluid.boundaries.z_min.function.duration=0.3".to_string(),
+            r#"scene.metrics=["pressure_drop", "bed_height_mean", "bed_height_std", "plug_count_mean", "plug_length_mean"]"#.to_string(),
+        ];
+        let sc = scene::load(&case, &o).unwrap_or_else(|e| panic!("{e}"));
+        let plan = Plan::new(&sc).unwrap_or_else(|e| panic!("{e}"));
+        let dir = tempfile::tempdir().expect("temporary directory");
+        let opts = fluidize::engine::RunOptions {
+            out_dir: dir.path().to_path_buf(),
+            quiet: true,
+            ..Default::default()
+        };
+        let s = fluidize::engine::run(&plan, &opts).unwrap_or_else(|e| panic!("{e}"));
+        assert!(dir.path().join("bed.csv").exists() && dir.path().join("bed.svg").exists());
+        let weight = {
+            let sc = &plan.initial;
+            let v: f64 = sc
+                .radius
+                .iter()
+                .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
+                .sum();
+            (2700.0 - 1000.0) * 9.81 * v
+        };
+        (s.metrics, weight)
+    };
+    let (still, _) = run(0.0);
+    let (flow, weight) = run(0.3);
+    let dx = 0.0254 / 5.0;
+    let open = (0..25)
+        .filter(|k| {
+            let (x, y) = (
+                (k % 5) as f64 * dx - 0.0127 + 0.5 * dx,
+                (k / 5) as f64 * dx - 0.0127 + 0.5 * dx,
+            );
+            (x * x + y * y).sqrt() <= 0.0127
+        })
+        .count();
+    assert_eq!(open, 21);
+    let per_area = weight / (open as f64 * dx * dx);
+    let dp = flow["pressure_drop"];
+    let (h0, h) = (still["bed_height_mean"], flow["bed_height_mean"]);
+    eprintln!(
+        "pressure drop {dp:.1} Pa vs buoyant weight per flow area {per_area:.1} Pa; bed {h0:.4} -> {h:.4} m (std {:.2e}); plugs {:.2} of mean length {:.4} m",
+        flow["bed_height_std"], flow["plug_count_mean"], flow["plug_length_mean"]
+    );
+    assert!(
+        (dp - per_area).abs() < 0.05 * per_area,
+        "pressure drop {dp} Pa, weight {per_area} Pa"
+    );
+    assert!(h > 1.3 * h0, "the bed did not expand: {h0} -> {h} m");
+    assert!(flow["bed_height_std"] > 0.0 && flow["plug_count_mean"] >= 1.0);
+}

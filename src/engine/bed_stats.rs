@@ -48,7 +48,7 @@ pub struct BedStats {
 pub fn measure(s: &ParticleState, floor: f64, top: f64, area: f64) -> (f64, Vec<f64>) {
     let h = crate::metrics::bed_height(s, floor);
     let d = 2.0 * s.radius.iter().cloned().fold(0.0, f64::max);
-    if !(d > 0.0) || !(top > floor) {
+    if d.is_nan() || d <= 0.0 || top.is_nan() || top <= floor {
         return (h, Vec::new());
     }
     let n = ((top - floor) / d).ceil() as usize;

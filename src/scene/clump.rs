@@ -139,7 +139,7 @@ pub fn validate(scene: &Scene) -> Result<(), SceneError> {
         if faces.iter().flatten().any(|f| *f != super::FaceKind::Wall) {
             return Err(bad(
                 scene,
-                format!("{key}"),
+                key.clone(),
                 format!("\"{}\"", c.name),
                 "clumps need every domain face to be a wall (periodic and open faces are not \
                  implemented for clumps)",
