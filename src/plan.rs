@@ -110,7 +110,7 @@ impl Effect {
             Effect::LiftForce => "coupling.forces lists lift",
             Effect::TwoWayCoupling => "coupling.two_way = true",
             Effect::RigidClumps => {
-                "[[clumps]] are given: members contact as spheres, move as rigid bodies"
+                "[[clumps]] are given: members contact as spheres, move as rigid bodies (their rotation is integrated whether or not `rotation` is listed)"
             }
         }
     }
