@@ -816,4 +816,49 @@ mod tests {
             assert!((vec3::norm(rotate(q, v)) - vec3::norm(v)).abs() < 1e-14);
         }
     }
+
+    /// Drag per member summed to the body: a dimer at rest, members with drag coefficients
+    /// K1, K2 in fluid velocities u1 = (0, U, 0) and u2 = 0 along the dimer's axis x. One half
+    /// kick h: v' = h K1 U / (M (1 + h (K1 + K2) / M)) (the semi-implicit translation), and
+    /// the torque about the centre r1 x K1 u1 turns the body about z.
+    #[test]
+    fn member_drag_gives_body_force_and_torque() {
+        let r = 0.001;
+        let t = template(
+            &spec(&[([0.0, 0.0, 0.0], 2.0 * r), ([2.0 * r, 0.0, 0.0], 2.0 * r)]),
+            0,
+            1000.0,
+        );
+        let plan = ClumpPlan {
+            templates: vec![t.clone()],
+            bodies: vec![ClumpInit {
+                template: 0,
+                first: 0,
+                position: [0.0; 3],
+                velocity: [0.0; 3],
+                orientation: [1.0, 0.0, 0.0, 0.0],
+                angular_velocity: [0.0; 3],
+            }],
+        };
+        let mut set = ClumpSet::new(&plan);
+        let mut x = vec![[0.0; 3]; 2];
+        let mut v = vec![[0.0; 3]; 2];
+        let mut w = vec![[0.0; 3]; 2];
+        set.place_members(&mut x, &mut v, &mut w, true);
+        let (k1, k2, u, h) = (2e-3, 1e-3, 0.5, 1e-4);
+        let kd = [k1, k2];
+        let uf = [[0.0, u, 0.0], [0.0, 0.0, 0.0]];
+        set.gather(&x, &v, &[[0.0; 3]; 2], &[], Some((&kd, &uf)));
+        set.kick(h, [0.0; 3]);
+        let m = t.mass;
+        let expect = h * k1 * u / (m * (1.0 + h * (k1 + k2) / m));
+        assert!(
+            (set.velocity[0][1] - expect).abs() < 1e-12 * expect,
+            "{:?}",
+            set.velocity[0]
+        );
+        let lz = vec3::cross(x[0], [0.0, k1 * u, 0.0])[2] * h;
+        assert!((set.angular_momentum[0][2] - lz).abs() < 1e-12 * lz.abs());
+        assert!(lz != 0.0);
+    }
 }
