@@ -337,3 +337,64 @@ fn triplet_bed_in_the_pipe_fluidizes() {
     assert!(h > 1.3 * h0, "the bed did not expand: {h0} -> {h} m");
     assert!(flow["bed_height_std"] > 0.0 && flow["plug_count_mean"] >= 1.0);
 }
+
+/// A run with clumps stopped and restarted from its checkpoint ends bit for bit where the
+/// uninterrupted run ends (bodies and members): 20 triplets poured into the box, 0.1 s.
+#[test]
+fn restarted_clump_run_ends_bit_for_bit() {
+    use fluidize::engine::{self, RunOptions, CHECKPOINT_FILE};
+    use fluidize::output::checkpoint::Checkpoint;
+    let text = DROP
+        .replace("count = 1\n", "count = 20\n")
+        .replace("min = [-0.01, -0.01, 0.008]", "min = [-0.02, -0.02, 0.0]")
+        .replace("max = [0.01, 0.01, 0.025]", "max = [0.02, 0.02, 0.04]");
+    let plan = load(&text, &["scene.duration=0.1"]);
+    let opts = |dir: &Path| RunOptions {
+        out_dir: dir.to_path_buf(),
+        quiet: true,
+        ..Default::default()
+    };
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    engine::run(&plan, &opts(a.path())).expect("uninterrupted run");
+    let k = plan.dem.steps / 2 + 7;
+    engine::run(
+        &plan,
+        &RunOptions {
+            stop_after_steps: Some(k),
+            ..opts(b.path())
+        },
+    )
+    .expect("stopped run");
+    let cp_b = b.path().join(CHECKPOINT_FILE);
+    engine::run(
+        &plan,
+        &RunOptions {
+            restart: Some(cp_b.clone()),
+            ..opts(b.path())
+        },
+    )
+    .expect("restarted run");
+    let ca = Checkpoint::read(&a.path().join(CHECKPOINT_FILE)).unwrap();
+    let cb = Checkpoint::read(&cp_b).unwrap();
+    for name in [
+        "clump.position",
+        "clump.velocity",
+        "clump.orientation",
+        "clump.angular_momentum",
+        "dem.position",
+        "dem.velocity",
+    ] {
+        let bits = |c: &Checkpoint| -> Vec<u64> {
+            c.get_f64(name)
+                .unwrap()
+                .iter()
+                .map(|x| x.to_bits())
+                .collect()
+        };
+        assert_eq!(bits(&ca), bits(&cb), "{name} differs after the restart");
+    }
+    // The clumps moved (else the test is weak).
+    let z: Vec<f64> = ca.get_f64("clump.position").unwrap().to_vec();
+    let z0 = &plan.clumps.bodies[0].position;
+    assert!((z[2] - z0[2]).abs() > 1e-3);
+}

@@ -687,6 +687,79 @@ impl ClumpSet {
     }
 }
 
+impl ClumpSet {
+    /// Saves the bodies' state (bit-exact restart) into a checkpoint.
+    pub fn save(&self, cp: &mut crate::output::checkpoint::Checkpoint) {
+        cp.put_vec3("clump.position", &self.position);
+        cp.put_vec3("clump.velocity", &self.velocity);
+        cp.put_f64(
+            "clump.orientation",
+            &self
+                .orientation
+                .iter()
+                .flatten()
+                .copied()
+                .collect::<Vec<_>>(),
+        );
+        cp.put_vec3("clump.angular_momentum", &self.angular_momentum);
+        cp.put_vec3("clump.force", &self.force);
+        cp.put_vec3("clump.torque", &self.torque);
+        cp.put_f64("clump.drag", &self.drag);
+        cp.put_u64(
+            "clump.members",
+            &self.members.iter().map(|m| *m as u64).collect::<Vec<_>>(),
+        );
+    }
+
+    /// Restores what [`ClumpSet::save`] wrote, for the same scene (`n` particles).
+    pub fn restore(
+        &mut self,
+        cp: &crate::output::checkpoint::Checkpoint,
+        n: usize,
+    ) -> Result<(), String> {
+        let e = |e: crate::output::OutputError| e.to_string();
+        let nb = self.len();
+        let position = cp.get_vec3("clump.position").map_err(e)?;
+        let velocity = cp.get_vec3("clump.velocity").map_err(e)?;
+        let orientation = cp.get_f64("clump.orientation").map_err(e)?;
+        let momentum = cp.get_vec3("clump.angular_momentum").map_err(e)?;
+        let force = cp.get_vec3("clump.force").map_err(e)?;
+        let torque = cp.get_vec3("clump.torque").map_err(e)?;
+        let drag = cp.get_f64("clump.drag").map_err(e)?;
+        let members = cp.get_u64("clump.members").map_err(e)?;
+        let lengths = [
+            position.len(),
+            velocity.len(),
+            momentum.len(),
+            force.len(),
+            torque.len(),
+            drag.len(),
+        ];
+        if lengths.iter().any(|l| *l != nb)
+            || orientation.len() != 4 * nb
+            || members.len() != self.members.len()
+            || members.iter().any(|m| *m as usize >= n)
+        {
+            return Err(format!(
+                "clump sections do not match the scene's {nb} clumps of {} members",
+                self.members.len()
+            ));
+        }
+        self.position = position;
+        self.velocity = velocity;
+        self.orientation = orientation
+            .chunks(4)
+            .map(|q| [q[0], q[1], q[2], q[3]])
+            .collect();
+        self.angular_momentum = momentum;
+        self.force = force;
+        self.torque = torque;
+        self.drag = drag.to_vec();
+        self.members = members.iter().map(|m| *m as usize).collect();
+        Ok(())
+    }
+}
+
 /// An exact rotation of the body by `angle` about its principal axis `axis`: the quaternion
 /// turns by `angle`, the body-frame angular momentum by `-angle` (the space-frame one is
 /// unchanged).

@@ -889,16 +889,14 @@ impl NativeDem {
         cp.put_u64("dem.wall_index", &widen(&self.wall_list.wall));
         cp.put_f64("dem.wall_shear", &flatten(&self.wall_list.shear));
         cp.put_f64("dem.wall_roll", &flatten(&self.wall_list.roll));
+        if let Some(c) = &self.clumps {
+            c.save(cp);
+        }
     }
 
     /// Restores the state saved by [`NativeDem::save`] (same scene and plan).
     pub fn restore(&mut self, cp: &Checkpoint) -> Result<(), DemError> {
         use crate::vec3::unflatten;
-        if self.clumps.is_some() {
-            return Err(DemError::Checkpoint(
-                "a restart of a scene with [[clumps]] is not implemented (the checkpoint holds the member spheres, not the rigid bodies)".into(),
-            ));
-        }
         let e = |e: crate::output::OutputError| DemError::Checkpoint(e.to_string());
         let counters = cp.get_u64("dem.step").map_err(e)?;
         if counters.len() != 3 {
@@ -995,6 +993,9 @@ impl NativeDem {
             ));
         }
         self.check_restored_shapes()?;
+        if let Some(c) = &mut self.clumps {
+            c.restore(cp, n).map_err(DemError::Checkpoint)?;
+        }
         self.buffers.clear();
         self.tracked = self
             .state
