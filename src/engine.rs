@@ -3,6 +3,7 @@
 //! frames and checkpoints, and returns the [`Summary`]. It knows the side traits, never a
 //! concrete solver's internals beyond construction.
 
+pub mod bed_stats;
 pub mod body_coupling;
 mod coupler;
 pub mod failure;
@@ -728,6 +729,15 @@ fn run_coupled(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
     let mut last_good = coupled_good(&dem, fluid.as_ref(), &coupler);
     let mut dp_samples: Vec<f64> = Vec::new();
     let average_from = total / 2;
+    // Bed height and plugs (bed_stats.rs), when the metrics ask for them.
+    let mut bed = bed_stats::BedStats::new(plan);
+    let mut bed_series = match (&bed, plan.output.csv) {
+        (Some(_), true) => Some(TimeSeries::create(
+            &out.join(bed_stats::BED_FILE),
+            &bed_stats::BED_COLUMNS,
+        )?),
+        _ => None,
+    };
     for step in 0..total {
         let result = match (&mut coupler, &dem) {
             (Some(c), Some(d)) => c
@@ -796,6 +806,13 @@ fn run_coupled(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
                     body_height_sum += s.position[k][2] - plan.domain_min[2];
                     body_height_count += 1;
                 }
+            }
+        }
+        if let (Some(b), Some(d)) = (&mut bed, &dem) {
+            let row = b.sample(d.side().state(), step >= average_from);
+            if let (Some(ts), true) = (&mut bed_series, (step + 1) % plan.output.sample_every == 0)
+            {
+                ts.row(&[fluid.time(), row[0], row[1], row[2]])?;
             }
         }
         if let Some(d) = &dem {
@@ -909,6 +926,16 @@ fn run_coupled(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
             .sum::<f64>()
             / (n - 1.0);
         coupled.insert("pressure_drop_std".to_string(), var.sqrt());
+    }
+    if let Some(b) = &bed {
+        b.finish(&mut coupled);
+        if bed_series.is_some() {
+            plot::plot_time_series(
+                &out.join(bed_stats::BED_FILE),
+                &out.join(bed_stats::BED_PLOT),
+                &format!("{}: bed height and plugs", plan.name),
+            )?;
+        }
     }
     if body_height_count > 0 {
         coupled.insert(

@@ -172,9 +172,11 @@ impl Observer {
                 | MetricName::VoidFractionMean
                 | MetricName::SuperficialVelocity
                 | MetricName::ChannelProfileError
-                | MetricName::SphereHeightMean => {
-                    coupled.get(m.name()).copied().unwrap_or(f64::NAN)
-                }
+                | MetricName::SphereHeightMean
+                | MetricName::BedHeightMean
+                | MetricName::BedHeightStd
+                | MetricName::PlugCountMean
+                | MetricName::PlugLengthMean => coupled.get(m.name()).copied().unwrap_or(f64::NAN),
             };
             out.insert(m.name().to_string(), v);
         }

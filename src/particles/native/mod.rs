@@ -11,6 +11,7 @@
 //! rotation. With T threads the pair forces go to T private buffers summed in a fixed order,
 //! so results are bitwise reproducible for a given thread count.
 
+pub mod clump;
 pub mod contact;
 pub mod neighbour;
 pub mod walls;
@@ -126,6 +127,8 @@ pub struct NativeDem {
     tracked: usize,
     /// Fluid forces set by the engine (coupled scenes only).
     fluid: Option<FluidLoad>,
+    /// Rigid clumps, when the scene has `[[clumps]]` (their members are among the particles).
+    clumps: Option<clump::ClumpSet>,
 }
 
 /// Per-step contact statistics of a kernel pass.
@@ -240,6 +243,11 @@ impl NativeDem {
             removed: 0,
             tracked: if n > 0 { 0 } else { usize::MAX },
             fluid: None,
+            clumps: if plan.clumps.bodies.is_empty() {
+                None
+            } else {
+                Some(clump::ClumpSet::new(&plan.clumps))
+            },
             state,
             cfg,
         };
@@ -262,6 +270,11 @@ impl NativeDem {
     /// How many times the neighbour list was built.
     pub fn neighbour_builds(&self) -> u64 {
         self.list.builds
+    }
+
+    /// The rigid clumps, when the scene has any.
+    pub fn clumps(&self) -> Option<&clump::ClumpSet> {
+        self.clumps.as_ref()
     }
 
     /// The DEM time step, s.
@@ -289,6 +302,9 @@ impl NativeDem {
             kinds,
             self.cfg.threads,
         );
+        if let Some(c) = &self.clumps {
+            c.exclude_internal(&mut self.list, self.state.len());
+        }
         if !self.wall_geometry.is_empty() {
             self.wall_list.rebuild(
                 &self.wall_geometry,
@@ -333,6 +349,9 @@ impl NativeDem {
             self.list.renumber(&new_index);
         }
         self.wall_list.renumber(&new_index);
+        if let Some(c) = &mut self.clumps {
+            c.renumber(&new_index);
+        }
         let s = &mut self.state;
         s.id = permute(&s.id, &order);
         s.position = permute(&s.position, &order);
@@ -386,6 +405,20 @@ impl NativeDem {
         let half = 0.5 * dt;
         let mut t = Instant::now();
 
+        // Clumps: first half kick and drift of the bodies (members placed below).
+        if let Some(c) = &mut self.clumps {
+            let f = self.fluid.as_ref();
+            c.gather(
+                &self.state.position,
+                &self.state.velocity,
+                &self.force,
+                &self.torque,
+                f.map(|f| (&f.drag_coefficient[..], &f.fluid_velocity[..])),
+            );
+            c.kick(half, self.cfg.gravity);
+            c.drift(dt);
+        }
+
         // First half kick and drift.
         self.kick(half, true);
         for (x, v) in self.state.position.iter_mut().zip(&self.state.velocity) {
@@ -407,6 +440,15 @@ impl NativeDem {
                 half,
             );
             t = self.clock.record(Stage::Rotation, t);
+        }
+        if let Some(c) = &self.clumps {
+            let s = &mut self.state;
+            c.place_members(
+                &mut s.position,
+                &mut s.velocity,
+                &mut s.angular_velocity,
+                true,
+            );
         }
         if self.cfg.any_open {
             self.remove_escaped()?;
@@ -443,6 +485,29 @@ impl NativeDem {
                 time: self.time(),
                 dt: self.cfg.dt,
             });
+        }
+        if let Some(c) = &mut self.clumps {
+            let f = self.fluid.as_ref();
+            c.gather(
+                &self.state.position,
+                &self.state.velocity,
+                &self.force,
+                &self.torque,
+                f.map(|f| (&f.drag_coefficient[..], &f.fluid_velocity[..])),
+            );
+            let g = if self.cfg.has_gravity {
+                self.cfg.gravity
+            } else {
+                [0.0; 3]
+            };
+            c.kick(half, g);
+            let s = &mut self.state;
+            c.place_members(
+                &mut s.position,
+                &mut s.velocity,
+                &mut s.angular_velocity,
+                false,
+            );
         }
         Ok(())
     }
@@ -882,6 +947,9 @@ impl NativeDem {
         cp.put_u64("dem.wall_index", &widen(&self.wall_list.wall));
         cp.put_f64("dem.wall_shear", &flatten(&self.wall_list.shear));
         cp.put_f64("dem.wall_roll", &flatten(&self.wall_list.roll));
+        if let Some(c) = &self.clumps {
+            c.save(cp);
+        }
     }
 
     /// Restores the state saved by [`NativeDem::save`] (same scene and plan).
@@ -983,6 +1051,9 @@ impl NativeDem {
             ));
         }
         self.check_restored_shapes()?;
+        if let Some(c) = &mut self.clumps {
+            c.restore(cp, n).map_err(DemError::Checkpoint)?;
+        }
         self.buffers.clear();
         self.tracked = self
             .state

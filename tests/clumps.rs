@@ -1,0 +1,400 @@
+//! Rigid clumps of spheres in the native DEM: torque-free rotation of an asymmetric
+//! triplet (angular momentum and energy), a clump dropped on a plane coming to rest, members
+//! of one clump never in contact with each other, `fluidize check`'s report, and the
+//! shortened pipe bed of triplets (`cases/triplets_pipe.toml`).
+
+use fluidize::particles::native::clump::rotate_back;
+use fluidize::particles::native::NativeDem;
+use fluidize::particles::ParticleSide;
+use fluidize::plan::{Effect, Plan};
+use fluidize::scene;
+use fluidize::vec3;
+use std::path::Path;
+
+/// An L-shaped triplet of unequal spheres (4.8, 4.8, 3.6 mm, touching): three distinct
+/// principal moments, so its free rotation is a genuine asymmetric-top precession.
+const FREE: &str = r#"
+[scene]
+name = "free_triplet"
+duration = 0.1
+gravity = [0.0, 0.0, 0.0]
+[domain]
+min = [-0.05, -0.05, -0.05]
+max = [0.05, 0.05, 0.05]
+[materials.alu]
+density = 2700.0
+youngs_modulus = 1e8
+poisson_ratio = 0.3
+restitution = 0.5
+friction = 0.3
+[dem]
+time_step = 1e-5
+[[clumps]]
+name = "L"
+material = "alu"
+members = [
+  { offset = [0.0, 0.0, 0.0], diameter = 0.0048 },
+  { offset = [0.0048, 0.0, 0.0], diameter = 0.0048 },
+  { offset = [0.0, 0.0042, 0.0], diameter = 0.0036 },
+]
+count = 1
+region = { min = [-0.01, -0.01, -0.01], max = [0.01, 0.01, 0.01] }
+angular_velocity = [60.0, -40.0, 70.0]
+"#;
+
+fn load(text: &str, overrides: &[&str]) -> Plan {
+    let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    let sc =
+        scene::from_str(text, Path::new("clumps_test.toml"), &o).unwrap_or_else(|e| panic!("{e}"));
+    Plan::new(&sc).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Largest relative energy deviation and angular momentum drift of the free triplet over
+/// 0.1 s with step `dt`; also checks that the members move rigidly.
+fn free_rotation(dt: f64) -> (f64, f64, f64, f64, f64) {
+    let dts = format!("dem.time_step={dt}");
+    let plan = load(FREE, &[&dts]);
+    let mut dem = NativeDem::new(&plan).unwrap();
+    let c = dem.clumps().expect("one clump");
+    let e0 = c.kinetic_energy();
+    let l0 = c.angular_momentum[0];
+    let omega = vec3::norm(c.angular_velocity(0));
+    let pairs = |d: &NativeDem| -> Vec<f64> {
+        let x = &d.state().position;
+        let m = &d.clumps().unwrap().members;
+        vec![
+            vec3::norm(vec3::sub(x[m[0]], x[m[1]])),
+            vec3::norm(vec3::sub(x[m[0]], x[m[2]])),
+            vec3::norm(vec3::sub(x[m[1]], x[m[2]])),
+        ]
+    };
+    let d0 = pairs(&dem);
+    let inertia = c.template_of(0).inertia;
+    let mut pi = rotate_back(c.orientation[0], l0);
+    let steps = (0.1 / dt).round() as u64;
+    let mut worst_e: f64 = 0.0;
+    for _ in 0..100 {
+        dem.advance(steps / 100).unwrap();
+        let c = dem.clumps().unwrap();
+        worst_e = worst_e.max((c.kinetic_energy() - e0).abs() / e0);
+    }
+    // Reference: Euler's equations dpi/dt = pi x (pi / I) in the body frame by RK4 at a
+    // twentieth of the step (error ~1e-20, far below the splitting's).
+    let euler = |p: [f64; 3]| vec3::cross(p, std::array::from_fn(|a| p[a] / inertia[a]));
+    let h = dt / 20.0;
+    for _ in 0..steps * 20 {
+        let k1 = euler(pi);
+        let k2 = euler(vec3::add(pi, vec3::scale(k1, 0.5 * h)));
+        let k3 = euler(vec3::add(pi, vec3::scale(k2, 0.5 * h)));
+        let k4 = euler(vec3::add(pi, vec3::scale(k3, h)));
+        for a in 0..3 {
+            pi[a] += h / 6.0 * (k1[a] + 2.0 * k2[a] + 2.0 * k3[a] + k4[a]);
+        }
+    }
+    let c = dem.clumps().unwrap();
+    let body = rotate_back(c.orientation[0], c.angular_momentum[0]);
+    let body_error = vec3::norm(vec3::sub(body, pi)) / vec3::norm(pi);
+    let dl = vec3::norm(vec3::sub(c.angular_momentum[0], l0)) / vec3::norm(l0);
+    for (a, b) in pairs(&dem).iter().zip(&d0) {
+        // Members are placed from the body each step: distances hold to round-off.
+        assert!((a - b).abs() < 1e-12, "member distance {a} vs {b}");
+    }
+    assert_eq!(dem.diagnostics().active_contacts, 0);
+    (worst_e, dl, omega * dt, body_error, omega * 0.1)
+}
+
+/// Torque-free precession: the splitting rotates the body exactly about one principal axis
+/// per sub-step, so |L| and its direction in space are conserved to round-off (1e-10 over
+/// 10^4 steps of ~1e-16 each, with margin); the energy error of a symmetric second-order
+/// splitting is bounded (no drift) and of order (omega dt)^2 times an anisotropy factor
+/// below 1 (the leading error term is a double commutator of the sub-flows, each bounded by
+/// the relative inertia differences, < 1). Halving the step must cut it by about 4. The
+/// body-frame angular momentum follows Euler's equations (a fine RK4 reference).
+#[test]
+fn free_triplet_conserves_angular_momentum_and_energy() {
+    let t = std::time::Instant::now();
+    let (e1, l1, wdt1, b1, turn) = free_rotation(1e-5);
+    let (e2, l2, wdt2, b2, _) = free_rotation(5e-6);
+    eprintln!(
+        "energy error {e1:.3e} (omega dt {wdt1:.2e}), {e2:.3e} (omega dt {wdt2:.2e}); L drift {l1:.2e}, {l2:.2e}; {:.2} s",
+        t.elapsed().as_secs_f64()
+    );
+    eprintln!("body-frame angular momentum against RK4 of Euler's equations: {b1:.3e}, {b2:.3e} after {turn:.1} rad");
+    // Its phase error grows as (omega dt)^2 (omega t): allow 10 times that product.
+    assert!(
+        b1 < 10.0 * wdt1 * wdt1 * turn,
+        "body-frame L off the reference by {b1:e}"
+    );
+    assert!(
+        (b1 / b2).log2() > 1.6,
+        "body-frame error not second order: {b1:e}, {b2:e}"
+    );
+    assert!(
+        l1 < 1e-10 && l2 < 1e-10,
+        "angular momentum drift {l1:e}, {l2:e}"
+    );
+    assert!(
+        e1 < wdt1 * wdt1,
+        "energy error {e1:e} above (omega dt)^2 = {:e}",
+        wdt1 * wdt1
+    );
+    assert!(
+        e1 > 0.0,
+        "the energy is exactly constant: the rotation did not run?"
+    );
+    let order = (e1 / e2).log2();
+    assert!(
+        (1.6..2.4).contains(&order),
+        "energy error order {order:.2} (expected 2: {e1:e} at dt, {e2:e} at dt/2)"
+    );
+}
+
+/// Triplets of touching 4.8 mm spheres in a line-free triangle, dropped on the floor of a
+/// box (soft aluminium-like material so that the run is short).
+const DROP: &str = r#"
+[scene]
+name = "drop_triplet"
+duration = 0.4
+[domain]
+min = [-0.02, -0.02, 0.0]
+max = [0.02, 0.02, 0.04]
+[materials.alu]
+density = 2700.0
+youngs_modulus = 1e8
+poisson_ratio = 0.3
+restitution = 0.5
+friction = 0.4
+[[clumps]]
+name = "triplet"
+material = "alu"
+members = [
+  { offset = [0.0, 0.0, 0.0], diameter = 0.0048 },
+  { offset = [0.0048, 0.0, 0.0], diameter = 0.0048 },
+  { offset = [0.0024, 0.0041569219381653, 0.0], diameter = 0.0048 },
+]
+count = 1
+seed = 3
+region = { min = [-0.01, -0.01, 0.008], max = [0.01, 0.01, 0.025] }
+"#;
+
+/// A triplet dropped from ~1.5 cm comes to rest lying flat: the kinetic energy decays to
+/// below 1e-6 of the potential energy it fell through, no blow-up, and its centre of mass
+/// rests at one member radius above the floor within 1 % (the Hertz overlap under its weight
+/// is ~2.6 um, 0.1 % of the radius).
+#[test]
+fn dropped_triplet_comes_to_rest_flat() {
+    let plan = load(DROP, &[]);
+    assert!(plan.has(Effect::RigidClumps));
+    let mut dem = NativeDem::new(&plan).unwrap();
+    let z0 = dem.clumps().unwrap().position[0][2];
+    let t = dem.clumps().unwrap().template_of(0).clone();
+    let fall = t.mass * 9.81 * (z0 - 0.0024);
+    let steps = plan.dem.steps;
+    let mut peak: f64 = 0.0;
+    for _ in 0..40 {
+        dem.advance(steps / 40).unwrap();
+        let c = dem.clumps().unwrap();
+        let e = c.kinetic_energy();
+        assert!(
+            e.is_finite() && e < 1.01 * fall,
+            "kinetic energy {e:e} J above the fall's {fall:e} J"
+        );
+        peak = peak.max(e);
+    }
+    let c = dem.clumps().unwrap();
+    let e_end = c.kinetic_energy();
+    let z = c.position[0][2];
+    eprintln!("fall {fall:.3e} J, peak {peak:.3e} J, end {e_end:.3e} J, z {z:.5e} m");
+    assert!(peak > 0.5 * fall, "it never fell: peak {peak:e} J");
+    assert!(
+        e_end < 1e-6 * fall,
+        "still moving: {e_end:e} J of {fall:e} J"
+    );
+    assert!(
+        (z - 0.0024).abs() < 0.01 * 0.0024,
+        "centre of mass at {z} m, not lying flat at 0.0024 m"
+    );
+    // Three members on the floor, none with each other.
+    assert_eq!(dem.diagnostics().active_contacts, 3);
+}
+
+/// Members of one clump never contact each other: an overlapping triplet (members 10 %
+/// into each other) at rest, without gravity, clear of the walls, has no active contact and no elastic energy, and
+/// does not move; the same spheres as free particles would be three contacts.
+#[test]
+fn members_of_one_clump_never_touch() {
+    let text = DROP
+        .replace("offset = [0.0048, 0.0, 0.0]", "offset = [0.0043, 0.0, 0.0]")
+        .replace(
+            "offset = [0.0024, 0.0041569219381653, 0.0]",
+            "offset = [0.00215, 0.0037239092362730, 0.0]",
+        );
+    let plan = load(&text, &["scene.gravity=[0.0, 0.0, 0.0]"]);
+    assert!(plan.clumps.templates[0].method.starts_with("grid"));
+    let mut dem = NativeDem::new(&plan).unwrap();
+    let x0 = dem.state().position.clone();
+    dem.advance(1000).unwrap();
+    let d = dem.diagnostics();
+    assert_eq!(d.active_contacts, 0);
+    assert_eq!(d.elastic_energy, 0.0);
+    assert_eq!(
+        dem.state().position,
+        x0,
+        "the clump moved without any force"
+    );
+    let r = &plan.initial.radius;
+    let x = &plan.initial.position;
+    let overlapping = (0..3)
+        .flat_map(|i| (i + 1..3).map(move |j| (i, j)))
+        .filter(|&(i, j)| vec3::norm(vec3::sub(x[i], x[j])) < r[i] + r[j])
+        .count();
+    assert_eq!(
+        overlapping, 3,
+        "the test clump's members should overlap pairwise"
+    );
+}
+
+/// `fluidize check` lists each clump template (members, mass, inertia, method) and the
+/// model its bodies use with the reason.
+#[test]
+fn check_lists_the_clumps() {
+    let plan = load(DROP, &[]);
+    let report = plan.report();
+    for f in [
+        "clump `triplet`: 1 inserted, 3 members",
+        "mass 4.6904e-4 kg",
+        "principal inertia",
+        "exact sphere sum",
+        "model: rigid clump (why:",
+        "rigid_clumps",
+    ] {
+        assert!(report.contains(f), "check's report lacks {f:?}:\n{report}");
+    }
+}
+
+/// The pipe case shortened to 0.8 s with the inlet raised to 0.3 m/s (ramped over 0.3 s),
+/// against the same run without flow. Reference: a fluidized bed's weight is carried by the
+/// fluid, so the pressure drop equals the buoyant weight N (rho_p - rho) g V_p over the flow
+/// area (the 21 open cells of the 5 x 5 grid inside the pipe); within 5 %, as for the
+/// fluidized-bed case (cases/fluidized_bed.toml). And the bed expands: its mean height over
+/// the second half is at least 1.3 times the settled one (measured 1.83 times; the bound
+/// only says "clearly expanded", well above the 0.5 % spread of the settled bed's height).
+#[test]
+fn triplet_bed_in_the_pipe_fluidizes() {
+    let case = Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/triplets_pipe.toml");
+    let run = |u: f64| {
+        let o = vec![
+            "scene.duration=0.8".to_string(),
+            format!("fluid.boundaries.z_min.velocity=[0.0, 0.0, {u}]"),
+            "fluid.boundaries.z_min.function.duration=0.3".to_string(),
+            r#"scene.metrics=["pressure_drop", "bed_height_mean", "bed_height_std", "plug_count_mean", "plug_length_mean"]"#.to_string(),
+        ];
+        let sc = scene::load(&case, &o).unwrap_or_else(|e| panic!("{e}"));
+        let plan = Plan::new(&sc).unwrap_or_else(|e| panic!("{e}"));
+        let dir = tempfile::tempdir().expect("temporary directory");
+        let opts = fluidize::engine::RunOptions {
+            out_dir: dir.path().to_path_buf(),
+            quiet: true,
+            ..Default::default()
+        };
+        let s = fluidize::engine::run(&plan, &opts).unwrap_or_else(|e| panic!("{e}"));
+        assert!(dir.path().join("bed.csv").exists() && dir.path().join("bed.svg").exists());
+        let weight = {
+            let sc = &plan.initial;
+            let v: f64 = sc
+                .radius
+                .iter()
+                .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
+                .sum();
+            (2700.0 - 1000.0) * 9.81 * v
+        };
+        (s.metrics, weight)
+    };
+    let (still, _) = run(0.0);
+    let (flow, weight) = run(0.3);
+    let dx = 0.0254 / 5.0;
+    let open = (0..25)
+        .filter(|k| {
+            let (x, y) = (
+                (k % 5) as f64 * dx - 0.0127 + 0.5 * dx,
+                (k / 5) as f64 * dx - 0.0127 + 0.5 * dx,
+            );
+            (x * x + y * y).sqrt() <= 0.0127
+        })
+        .count();
+    assert_eq!(open, 21);
+    let per_area = weight / (open as f64 * dx * dx);
+    let dp = flow["pressure_drop"];
+    let (h0, h) = (still["bed_height_mean"], flow["bed_height_mean"]);
+    eprintln!(
+        "pressure drop {dp:.1} Pa vs buoyant weight per flow area {per_area:.1} Pa; bed {h0:.4} -> {h:.4} m (std {:.2e}); plugs {:.2} of mean length {:.4} m",
+        flow["bed_height_std"], flow["plug_count_mean"], flow["plug_length_mean"]
+    );
+    assert!(
+        (dp - per_area).abs() < 0.05 * per_area,
+        "pressure drop {dp} Pa, weight {per_area} Pa"
+    );
+    assert!(h > 1.3 * h0, "the bed did not expand: {h0} -> {h} m");
+    assert!(flow["bed_height_std"] > 0.0 && flow["plug_count_mean"] >= 1.0);
+}
+
+/// A run with clumps stopped and restarted from its checkpoint ends bit for bit where the
+/// uninterrupted run ends (bodies and members): 20 triplets poured into the box, 0.1 s.
+#[test]
+fn restarted_clump_run_ends_bit_for_bit() {
+    use fluidize::engine::{self, RunOptions, CHECKPOINT_FILE};
+    use fluidize::output::checkpoint::Checkpoint;
+    let text = DROP
+        .replace("count = 1\n", "count = 20\n")
+        .replace("min = [-0.01, -0.01, 0.008]", "min = [-0.02, -0.02, 0.0]")
+        .replace("max = [0.01, 0.01, 0.025]", "max = [0.02, 0.02, 0.04]");
+    let plan = load(&text, &["scene.duration=0.1"]);
+    let opts = |dir: &Path| RunOptions {
+        out_dir: dir.to_path_buf(),
+        quiet: true,
+        ..Default::default()
+    };
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    engine::run(&plan, &opts(a.path())).expect("uninterrupted run");
+    let k = plan.dem.steps / 2 + 7;
+    engine::run(
+        &plan,
+        &RunOptions {
+            stop_after_steps: Some(k),
+            ..opts(b.path())
+        },
+    )
+    .expect("stopped run");
+    let cp_b = b.path().join(CHECKPOINT_FILE);
+    engine::run(
+        &plan,
+        &RunOptions {
+            restart: Some(cp_b.clone()),
+            ..opts(b.path())
+        },
+    )
+    .expect("restarted run");
+    let ca = Checkpoint::read(&a.path().join(CHECKPOINT_FILE)).unwrap();
+    let cb = Checkpoint::read(&cp_b).unwrap();
+    for name in [
+        "clump.position",
+        "clump.velocity",
+        "clump.orientation",
+        "clump.angular_momentum",
+        "dem.position",
+        "dem.velocity",
+    ] {
+        let bits = |c: &Checkpoint| -> Vec<u64> {
+            c.get_f64(name)
+                .unwrap()
+                .iter()
+                .map(|x| x.to_bits())
+                .collect()
+        };
+        assert_eq!(bits(&ca), bits(&cb), "{name} differs after the restart");
+    }
+    // The clumps moved (else the test is weak).
+    let z: Vec<f64> = ca.get_f64("clump.position").unwrap().to_vec();
+    let z0 = &plan.clumps.bodies[0].position;
+    assert!((z[2] - z0[2]).abs() > 1e-3);
+}
