@@ -348,6 +348,16 @@ impl NativeDem {
         }
         self.inv_mass = permute(&self.inv_mass, &order);
         self.inv_inertia = permute(&self.inv_inertia, &order);
+        // The fluid load of the current coupling interval is per row too: it must follow
+        // its particles (else a bed particle gets a large body's drag and pressure force).
+        if let Some(f) = &mut self.fluid {
+            f.explicit = permute(&f.explicit, &order);
+            f.drag_coefficient = permute(&f.drag_coefficient, &order);
+            f.fluid_velocity = permute(&f.fluid_velocity, &order);
+            if !f.explicit_torque.is_empty() {
+                f.explicit_torque = permute(&f.explicit_torque, &order);
+            }
+        }
         self.tracked = self
             .state
             .id
@@ -847,6 +857,9 @@ impl NativeDem {
             f.explicit = retain(&f.explicit, gone);
             f.drag_coefficient = retain(&f.drag_coefficient, gone);
             f.fluid_velocity = retain(&f.fluid_velocity, gone);
+            if !f.explicit_torque.is_empty() {
+                f.explicit_torque = retain(&f.explicit_torque, gone);
+            }
         }
         self.tracked = self
             .state
