@@ -3,9 +3,9 @@
 //! - one large sphere settling in a viscous liquid with no bed (volume penalization),
 //!   `cases/large_sphere_settling.toml`, against Schiller & Naumann's force balance with
 //!   Di Felice's wall factor;
-//! - a light and a heavy 20 mm sphere in a bubbling bed of glass beads
+//! - a light and a heavy sphere in a bubbling bed of glass beads
 //!   (`cases/large_sphere_light.toml`, `cases/large_sphere_heavy.toml`, fictitious particle
-//!   model), on a short run: the light one stays higher than the heavy one;
+//!   model) scaled down to 20 mm, on a short run: the light one rises, the heavy one sinks;
 //! - `fluidize check` names each body's model and why; bad bodies get clear errors.
 //!
 //! The exchange's balance with bodies present and the fixed body's drag against Ergun's
@@ -90,9 +90,22 @@ fn penalized_sphere_settles_at_the_wall_corrected_schiller_naumann_speed() {
     assert!(v < reference * 1.02, "{v} vs {reference}");
 }
 
-/// The bed cases on a short run: 0.4 s (the inlet ramps up over the first 0.2 s).
+/// The bed cases scaled down (a 20 mm sphere in 5,460 beads, a 50 x 25 mm box, starting at
+/// 30 mm) on a short run: 0.4 s (the inlet ramps up over the first 0.2 s). About a fifth of
+/// the shipped 40 mm cases' cost.
 fn short() -> Vec<String> {
-    vec!["scene.duration=0.4".to_string()]
+    [
+        "scene.duration=0.4",
+        "domain.max=[0.05,0.025,0.15]",
+        "particles.0.count=5460",
+        "particles.0.region={min=[0,0,0],max=[0.05,0.025,0.065]}",
+        "bodies.0.diameter=0.02",
+        "bodies.0.position=[0.025,0.0125,0.03]",
+        "fluid.cells=[6,3,20]",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect()
 }
 
 #[test]
@@ -101,12 +114,16 @@ fn light_sphere_stays_above_heavy_sphere_in_a_bubbling_bed() {
     let heavy = run("large_sphere_heavy", &short());
     let hl = metric(&light, "sphere_height_mean");
     let hh = metric(&heavy, "sphere_height_mean");
-    // Both 20 mm spheres start at 30 mm (the inlet ramps up over the first 0.2 s; the
-    // mean is over the last 0.2 s): the heavy one (1.61 x the bulk density) sinks towards the floor (centre
-    // at its radius, 10 mm) by at least a quarter of its diameter, and stays lower than the
-    // light one (0.75 x) by more than a bead diameter.
-    assert!(hl > hh + 0.0023, "light {hl:.4} m, heavy {hh:.4} m");
-    assert!(hh < 0.025, "heavy sphere at {hh:.4} m (light {hl:.4} m)");
+    // Both 20 mm spheres start at 30 mm and settle with the loose lattice (to ~22 mm by
+    // 0.08 s); the inlet ramps up over the first 0.2 s, and the mean is over the last 0.2 s.
+    // The light one (0.75 x the bulk density) then rises towards the bed surface (measured
+    // 31.5 mm), the heavy one (1.61 x) stays low (23.9 mm): a gap of over two bead
+    // diameters, and the heavy one more than a bead diameter below its start.
+    assert!(hl > hh + 0.0046, "light {hl:.4} m, heavy {hh:.4} m");
+    assert!(
+        hh < 0.03 - 0.0023,
+        "heavy sphere at {hh:.4} m (light {hl:.4} m)"
+    );
     // The bed is fluidized: the pressure drop carries most of its buoyant weight.
     let dp = metric(&light, "pressure_drop");
     assert!(dp > 400.0, "pressure drop {dp} Pa");
@@ -125,7 +142,7 @@ fn check_names_each_body_model_and_why() {
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "{text}");
     assert!(
-        text.contains("body 0 (particle id 0, d = 2.0000e-2 m): model fictitious (d_fic = 1.1500e-3 m, alpha_fic = 0.74); auto: a bed is present"),
+        text.contains("body 0 (particle id 0, d = 4.0000e-2 m): model fictitious (d_fic = 1.1500e-3 m, alpha_fic = 0.74); auto: a bed is present"),
         "{text}"
     );
     let out = fluidize(&["check", case("large_sphere_settling").to_str().unwrap()]);
@@ -167,10 +184,10 @@ fn refused(name: &str, set: &[&str], parts: &[&str]) {
 fn bad_bodies_are_refused_with_clear_errors() {
     refused(
         "large_sphere_light",
-        &["bodies.0.position=[0.005,0.0125,0.03]"],
+        &["bodies.0.position=[0.005,0.0225,0.05]"],
         &[
-            "key `bodies.0.position` = [0.005, 0.0125, 0.03]",
-            "does not fit the domain along x: its centre must be in [0.01, 0.04]",
+            "key `bodies.0.position` = [0.005, 0.0225, 0.05]",
+            "does not fit the domain along x: its centre must be in [0.02, 0.06]",
         ],
     );
     refused(
@@ -186,7 +203,7 @@ fn bad_bodies_are_refused_with_clear_errors() {
     refused(
         "large_sphere_light",
         &["bodies.0.d_fic=0.03"],
-        &["key `bodies.0.d_fic` = 0.03", "must be in (0, 0.01]"],
+        &["key `bodies.0.d_fic` = 0.03", "must be in (0, 0.02]"],
     );
     refused(
         "large_sphere_light",
