@@ -79,13 +79,13 @@ fn fluid_load_follows_reordered_particles() {
     let builds0 = dem.neighbour_builds();
     // Until two reorders have happened (or a bound on the steps).
     let mut steps = 0;
-    while dem.neighbour_builds() < builds0 + 2 * REORDER_EVERY + 1 && steps < 200_000 {
+    while dem.neighbour_builds() <= builds0 + 2 * REORDER_EVERY && steps < 200_000 {
         dem.advance(1)
             .unwrap_or_else(|e| panic!("step {steps}: {e}"));
         steps += 1;
     }
     assert!(
-        dem.neighbour_builds() >= builds0 + 2 * REORDER_EVERY + 1,
+        dem.neighbour_builds() > builds0 + 2 * REORDER_EVERY,
         "only {} builds in {steps} steps",
         dem.neighbour_builds() - builds0
     );
