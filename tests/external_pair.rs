@@ -10,51 +10,30 @@
 //! Without OpenFOAM, the built adapter or LIGGGHTS the test is skipped with a note, except
 //! when FLUIDIZE_REQUIRE_EXTERNAL is set (CI): then it fails.
 
-use fluidize::backends::liggghts::find_liggghts;
-use fluidize::backends::liggghts::library::library_available;
-use fluidize::backends::openfoam::fluid::{find_program, find_utility};
-use fluidize::engine::{self, FluidBackend, ParticleBackend, RunOptions};
-use fluidize::plan::Plan;
-use fluidize::scene;
-use std::path::PathBuf;
+use fluidize::engine::{FluidBackend, ParticleBackend};
 
-/// What is missing of OpenFOAM, the adapter and LIGGGHTS, if anything.
-fn missing() -> Option<String> {
-    if let Err(e) = find_utility("blockMesh") {
-        return Some(e.to_string());
-    }
-    if let Err(e) = find_program("fluidizeFoam") {
-        return Some(e.to_string());
-    }
-    if let Err(e) = find_liggghts() {
-        return Some(e.to_string());
-    }
-    library_available().err().map(|e| e.to_string())
-}
+mod common;
+use common::*;
 
 #[test]
 fn fluidized_bed_with_openfoam_and_liggghts_carries_the_buoyant_weight() {
-    if let Some(m) = missing() {
-        if std::env::var_os("FLUIDIZE_REQUIRE_EXTERNAL").is_some() {
-            panic!("FLUIDIZE_REQUIRE_EXTERNAL is set but {m}");
-        }
-        eprintln!("external codes missing: skipping the fluidized bed pair ({m})");
+    let test = "fluidized_bed_with_openfoam_and_liggghts";
+    if !openfoam_available(test) {
         return;
     }
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("cases/fluidized_bed.toml");
+    let Some(_lock) = liggghts_available(test) else {
+        return;
+    };
     // 0.3 s instead of the case's 1 s (about a minute with both external codes): the bed
     // fluidizes within 0.2 s and the run averages the pressure drop over its second half.
-    let scene = scene::load(&path, &["scene.duration=0.3".to_string()]).expect("scene");
-    let plan = Plan::new(&scene).expect("plan");
+    let scene = load("fluidized_bed", &["scene.duration=0.3"]);
     let dir = tempfile::tempdir().unwrap();
-    let opts = RunOptions {
-        out_dir: dir.path().to_path_buf(),
-        quiet: true,
-        fluid: FluidBackend::OpenFoam,
-        particles: ParticleBackend::Liggghts(Box::new(scene.clone())),
-        ..Default::default()
-    };
-    let s = engine::run(&plan, &opts).unwrap_or_else(|e| panic!("fluidized bed pair: {e}"));
+    let s = run_on(
+        &scene,
+        FluidBackend::OpenFoam,
+        ParticleBackend::Liggghts(Box::new(scene.clone())),
+        dir.path(),
+    );
     assert_eq!(s.backends.fluid, "openfoam");
     assert_eq!(s.backends.particles, "liggghts");
     assert_eq!(s.status, "completed");

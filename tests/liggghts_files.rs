@@ -19,62 +19,22 @@
 //! Without LIGGGHTS each test is skipped with a note, except when FLUIDIZE_REQUIRE_EXTERNAL
 //! is set (CI installs LIGGGHTS and sets it): then a missing LIGGGHTS fails the test.
 
-use fluidize::backends::liggghts::library::library_available;
-use fluidize::backends::liggghts::{find_liggghts, LiggghtsFiles};
-use fluidize::engine::{self, ParticleBackend, RunOptions};
+use fluidize::backends::liggghts::LiggghtsFiles;
+use fluidize::engine::{FluidBackend, ParticleBackend};
 use fluidize::output::summary::Summary;
 use fluidize::particles::{InitialParticles, ParticleSide};
 use fluidize::plan::Plan;
-use fluidize::scene::{self, Scene};
-use std::path::{Path, PathBuf};
+use fluidize::scene::Scene;
+use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-/// LIGGGHTS runs in these tests go one at a time: two LIGGGHTS processes starting at once
-/// were seen to exit 1 with no output.
-static LIGGGHTS_LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+mod common;
+use common::*;
 
-/// The lock on LIGGGHTS runs when LIGGGHTS (binary and library) is there; see the module
-/// doc for the rule when it is not.
-fn liggghts_available(test: &str) -> Option<std::sync::MutexGuard<'static, ()>> {
-    let missing = match (find_liggghts(), library_available()) {
-        (Ok(_), Ok(())) => return Some(LIGGGHTS_LOCK.lock().unwrap_or_else(|e| e.into_inner())),
-        (Err(e), _) => e.to_string(),
-        (_, Err(e)) => e.to_string(),
-    };
-    if std::env::var_os("FLUIDIZE_REQUIRE_EXTERNAL").is_some() {
-        panic!("{test}: FLUIDIZE_REQUIRE_EXTERNAL is set but {missing}");
-    }
-    eprintln!("LIGGGHTS not installed: skipping {test} ({missing})");
-    None
-}
-
-fn case(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("cases")
-        .join(format!("{name}.toml"))
-}
-
-fn load(name: &str, overrides: &[&str]) -> Scene {
-    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
-    scene::load(&case(name), &overrides).unwrap_or_else(|e| panic!("{name}: {e}"))
-}
-
+/// Runs the scene with the native fluid (when it has one) and the given particle side.
 fn run(scene: &Scene, particles: ParticleBackend, out: &Path) -> Summary {
-    let plan = Plan::new(scene).expect("plan");
-    let opts = RunOptions {
-        out_dir: out.to_path_buf(),
-        quiet: true,
-        particles,
-        ..Default::default()
-    };
-    engine::run(&plan, &opts).unwrap_or_else(|e| panic!("{}: {e}", out.display()))
-}
-
-fn metric(s: &Summary, name: &str) -> f64 {
-    *s.metrics
-        .get(name)
-        .unwrap_or_else(|| panic!("no metric {name}"))
+    run_on(scene, FluidBackend::Native, particles, out)
 }
 
 fn rel(a: f64, b: f64) -> f64 {

@@ -21,7 +21,7 @@
 
 use fluidize::backends::liggghts::find_liggghts;
 use fluidize::backends::liggghts::library::library_available;
-use fluidize::backends::openfoam::fluid::{find_program, find_utility, openfoam_env, run_utility};
+use fluidize::backends::openfoam::fluid::{find_program, openfoam_env, run_utility};
 use fluidize::backends::openfoam::{OpenFoamFluid, OpenFoamOptions};
 use fluidize::engine::{self, FluidBackend, ParticleBackend, RunOptions};
 use fluidize::fluid::native::NativeFluid;
@@ -29,53 +29,15 @@ use fluidize::fluid::{EmptyExchange, FluidSide};
 use fluidize::output::summary::Summary;
 use fluidize::plan::Plan;
 use fluidize::scene::{self, Scene};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-fn openfoam_available(test: &str) -> bool {
-    let missing = match (
-        find_utility("blockMesh"),
-        find_utility("checkMesh"),
-        find_program("fluidizeFoam"),
-    ) {
-        (Ok(_), Ok(_), Ok(_)) => return true,
-        (Err(e), _, _) | (_, Err(e), _) | (_, _, Err(e)) => e.to_string(),
-    };
-    if std::env::var_os("FLUIDIZE_REQUIRE_EXTERNAL").is_some() {
-        panic!("{test}: FLUIDIZE_REQUIRE_EXTERNAL is set but {missing}");
-    }
-    eprintln!("OpenFOAM or the adapter missing: skipping {test} ({missing})");
-    false
-}
-
-fn case(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("cases")
-        .join(format!("{name}.toml"))
-}
-
-fn load(name: &str, overrides: &[&str]) -> Scene {
-    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
-    scene::load(&case(name), &overrides).unwrap_or_else(|e| panic!("{name}: {e}"))
-}
+mod common;
+use common::*;
 
 fn run(scene: &Scene, fluid: FluidBackend, particles: ParticleBackend, out: &Path) -> Summary {
-    let plan = Plan::new(scene).expect("plan");
-    let opts = RunOptions {
-        out_dir: out.to_path_buf(),
-        quiet: true,
-        particles,
-        fluid,
-        ..Default::default()
-    };
-    engine::run(&plan, &opts).unwrap_or_else(|e| panic!("{}: {e}", out.display()))
-}
-
-fn metric(s: &Summary, name: &str) -> f64 {
-    *s.metrics
-        .get(name)
-        .unwrap_or_else(|| panic!("no metric {name}"))
+    run_on(scene, fluid, particles, out)
 }
 
 fn fluidize() -> Command {

@@ -1,0 +1,94 @@
+//! What the tests against the external codes share: finding the shipped cases, loading a
+//! scene with overrides, running it on a chosen pair of sides, reading a metric, and the
+//! rule for LIGGGHTS and OpenFOAM being absent (skip with a note, or fail when
+//! FLUIDIZE_REQUIRE_EXTERNAL is set, as in CI).
+//!
+//! Each test binary compiles its own copy (`mod common;`) and uses part of it.
+#![allow(dead_code)]
+
+use fluidize::backends::liggghts::find_liggghts;
+use fluidize::backends::liggghts::library::library_available;
+use fluidize::backends::openfoam::fluid::{find_program, find_utility};
+use fluidize::engine::{self, FluidBackend, ParticleBackend, RunOptions};
+use fluidize::output::summary::Summary;
+use fluidize::plan::Plan;
+use fluidize::scene::{self, Scene};
+use std::path::{Path, PathBuf};
+use std::sync::{Mutex, MutexGuard};
+
+/// LIGGGHTS runs (stock binary or library) of one test binary go one at a time: two
+/// LIGGGHTS processes starting at once were seen to exit 1 with no output.
+static LIGGGHTS_LOCK: Mutex<()> = Mutex::new(());
+
+/// A missing external code: fails the test when FLUIDIZE_REQUIRE_EXTERNAL is set, else
+/// says that the test is skipped.
+fn absent(test: &str, what: &str, missing: &str) {
+    if std::env::var_os("FLUIDIZE_REQUIRE_EXTERNAL").is_some() {
+        panic!("{test}: FLUIDIZE_REQUIRE_EXTERNAL is set but {missing}");
+    }
+    eprintln!("{what} missing: skipping {test} ({missing})");
+}
+
+/// The lock on LIGGGHTS runs when LIGGGHTS (binary and library) is there; `None` (test
+/// skipped) when it is not.
+pub fn liggghts_available(test: &str) -> Option<MutexGuard<'static, ()>> {
+    let missing = match (find_liggghts(), library_available()) {
+        (Ok(_), Ok(())) => return Some(LIGGGHTS_LOCK.lock().unwrap_or_else(|e| e.into_inner())),
+        (Err(e), _) => e.to_string(),
+        (_, Err(e)) => e.to_string(),
+    };
+    absent(test, "LIGGGHTS", &missing);
+    None
+}
+
+/// Whether OpenFOAM's blockMesh and checkMesh and our built fluidizeFoam are there.
+pub fn openfoam_available(test: &str) -> bool {
+    let missing = match (
+        find_utility("blockMesh"),
+        find_utility("checkMesh"),
+        find_program("fluidizeFoam"),
+    ) {
+        (Ok(_), Ok(_), Ok(_)) => return true,
+        (Err(e), _, _) | (_, Err(e), _) | (_, _, Err(e)) => e.to_string(),
+    };
+    absent(test, "OpenFOAM or the adapter", &missing);
+    false
+}
+
+/// `cases/NAME.toml` of this repository.
+pub fn case(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("cases")
+        .join(format!("{name}.toml"))
+}
+
+/// The case with `--set` style overrides.
+pub fn load(name: &str, overrides: &[&str]) -> Scene {
+    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    scene::load(&case(name), &overrides).unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+/// Runs the scene quietly into `out` on the given sides.
+pub fn run_on(
+    scene: &Scene,
+    fluid: FluidBackend,
+    particles: ParticleBackend,
+    out: &Path,
+) -> Summary {
+    let plan = Plan::new(scene).expect("plan");
+    let opts = RunOptions {
+        out_dir: out.to_path_buf(),
+        quiet: true,
+        particles,
+        fluid,
+        ..Default::default()
+    };
+    engine::run(&plan, &opts).unwrap_or_else(|e| panic!("{}: {e}", out.display()))
+}
+
+/// A metric of the summary (the test fails when the run did not report it).
+pub fn metric(s: &Summary, name: &str) -> f64 {
+    *s.metrics
+        .get(name)
+        .unwrap_or_else(|| panic!("no metric {name}"))
+}
