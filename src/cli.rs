@@ -55,7 +55,9 @@ enum Command {
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
     },
-    /// DEM throughput benchmark, native (1 and 2 threads) beside LIGGGHTS when installed.
+    /// Benchmarks: DEM throughput native (1 and 2 threads) beside LIGGGHTS, the cost of one
+    /// LIGGGHTS exchange in-process and through files, and (--fluid-case) native against
+    /// OpenFOAM per fluid step.
     Bench {
         /// The benchmark scene.
         #[arg(default_value = "cases/bench_pour.toml")]

@@ -270,9 +270,8 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
             &TIME_SERIES_COLUMNS,
         )?);
     }
-    if plan.output.vtk && pvd.is_none() {
-        std::fs::create_dir_all(out.join("vtk")).map_err(|e| io(out, e))?;
-        pvd = Some(PvdCollection::new(&out.join(PVD_FILE)));
+    if pvd.is_none() {
+        pvd = vtk_collection(plan.output.vtk, out, PVD_FILE)?;
     }
 
     let total = plan.dem.steps;
@@ -509,6 +508,19 @@ fn exchange_cost(dem: &dyn ParticleSide) -> BTreeMap<String, f64> {
         .collect()
 }
 
+/// A ParaView collection `out/FILE` with its frames in `out/vtk/`, when `enabled`.
+fn vtk_collection(
+    enabled: bool,
+    out: &Path,
+    file: &str,
+) -> Result<Option<PvdCollection>, RunError> {
+    if !enabled {
+        return Ok(None);
+    }
+    std::fs::create_dir_all(out.join("vtk")).map_err(|e| io(out, e))?;
+    Ok(Some(PvdCollection::new(&out.join(file))))
+}
+
 fn write_checkpoint(dem: &NativeDem, observer: &Observer, out: &Path) -> Result<(), RunError> {
     let mut cp = Checkpoint::new();
     dem.save(&mut cp);
@@ -688,18 +700,8 @@ fn run_coupled(plan: &Plan, opts: &RunOptions) -> Result<Summary, RunError> {
     } else {
         None
     };
-    let mut pvd = if plan.output.vtk && has_particles {
-        std::fs::create_dir_all(out.join("vtk")).map_err(|e| io(out, e))?;
-        Some(PvdCollection::new(&out.join(PVD_FILE)))
-    } else {
-        None
-    };
-    let mut fluid_pvd = if plan.output.vtk {
-        std::fs::create_dir_all(out.join("vtk")).map_err(|e| io(out, e))?;
-        Some(PvdCollection::new(&out.join(FLUID_PVD_FILE)))
-    } else {
-        None
-    };
+    let mut pvd = vtk_collection(plan.output.vtk && has_particles, out, PVD_FILE)?;
+    let mut fluid_pvd = vtk_collection(plan.output.vtk, out, FLUID_PVD_FILE)?;
     let total = fplan.steps;
     let mut progress = Progress::new(total as f64 * fplan.dt, opts.quiet);
     for w in &plan.warnings {

@@ -19,7 +19,7 @@ use crate::output::csv::TimeSeries;
 use crate::output::plot;
 use crate::output::progress::Progress;
 use crate::output::summary::{Backends, Steps, Summary};
-use crate::output::vtk::{write_particles_vtp, PvdCollection};
+use crate::output::vtk::write_particles_vtp;
 use crate::particles::fmt_position;
 use crate::plan::Plan;
 use crate::scene::OnExit;
@@ -120,12 +120,7 @@ pub(super) fn run(plan: &Plan, opts: &RunOptions, case: &Path) -> Result<Summary
     } else {
         None
     };
-    let mut pvd = if plan.output.vtk {
-        std::fs::create_dir_all(out.join("vtk")).map_err(|e| io(out, e))?;
-        Some(PvdCollection::new(&out.join(PVD_FILE)))
-    } else {
-        None
-    };
+    let mut pvd = super::vtk_collection(plan.output.vtk, out, PVD_FILE)?;
     let total = fplan.steps;
     let mut progress = Progress::new(total as f64 * fplan.dt, opts.quiet);
     for w in &plan.warnings {
