@@ -454,8 +454,10 @@ Dangerous builds = 0
         // Under load, LIGGGHTS has been seen (a few times in many loaded test runs) to exit 1
         // at start-up before it opens its log or reads a line of the deck, printing nothing;
         // that failure is still reported (with the screen's tail instead of the log's). Such
-        // a start-up failure is retried, at most twice; what is tested is that when LIGGGHTS
+        // a start-up failure is retried, at most five times; what is tested is that when LIGGGHTS
         // gets to the deck, its own ERROR line is carried in the error.
+        // Seen to fail three times in a row on a loaded machine: up to six tries, a second apart.
+        const START_ATTEMPTS: u32 = 6;
         let mut attempts = 0;
         let err = loop {
             let err = run_liggghts(&deck, dir.path()).unwrap_err();
@@ -464,10 +466,11 @@ Dangerous builds = 0
             };
             let started = failure.log.file_name() == Some(std::ffi::OsStr::new(LOG_FILE));
             attempts += 1;
-            if started || attempts == 3 {
+            if started || attempts == START_ATTEMPTS {
                 break err;
             }
             eprintln!("LIGGGHTS did not start (attempt {attempts}), retrying: {err}");
+            std::thread::sleep(std::time::Duration::from_secs(1));
         };
         let msg = err.to_string();
         let LiggghtsError::Rejected(failure) = &err else {
