@@ -38,6 +38,7 @@ use crate::coupling::exchange::{
 use crate::coupling::forces;
 use crate::coupling::interpolate::{gather, interpolate_all, InterpolationMethod};
 use crate::coupling::virtual_mass::{implicit_virtual_mass_force, VirtualMassInput};
+use crate::coupling::void_fraction::surface::{BedSurface, SolidColumns};
 use crate::coupling::void_fraction::SolidVolume;
 use crate::engine::body_coupling::{BodyCoupler, BodyFluid, BodyOutputs};
 use crate::fluid::{FluidCells, FluidError, FluidExchange, FluidSide, FluidStepReport};
@@ -112,6 +113,25 @@ pub struct Coupler {
     first: bool,
     /// The large bodies' part of the step (scenes with `[[bodies]]` only).
     bodies: Option<BodyCoupler>,
+    /// `coupling.bed_surface = "resolved"` on the box grid: gravity's axis and up's sign,
+    /// and its buffers (none otherwise).
+    surface: Option<SurfaceBuffers>,
+}
+
+/// What the resolved bed surface keeps ([`crate::coupling::void_fraction::surface`]).
+#[derive(Debug, Default)]
+struct SurfaceBuffers {
+    /// Per cell: the solid by column along gravity, and the void fraction the cell's
+    /// particles see.
+    columns: SolidColumns,
+    eps_seen: Vec<f64>,
+    /// Per particle: that void fraction gathered, and eps_cell / eps_seen (the factor from
+    /// the cell's interstitial velocity to the one the particle sees).
+    eps_p: Vec<f64>,
+    alpha: Vec<f64>,
+    /// The exchange's drag coefficients alpha K_p and velocities v / alpha (implicit).
+    k_exchange: Vec<f64>,
+    v_exchange: Vec<Vec3>,
 }
 
 /// The forces a scene lists, decided once from the plan (no name is matched per particle).
@@ -165,6 +185,15 @@ impl Coupler {
     ) -> Coupler {
         let needs = ForceSet::of(&plan.forces);
         let n = cells.len();
+        let surface = match (plan.bed_surface, cells) {
+            (BedSurface::Resolved, FluidCells::Grid(_)) => {
+                SolidColumns::along(gravity).map(|columns| SurfaceBuffers {
+                    columns,
+                    ..SurfaceBuffers::default()
+                })
+            }
+            _ => None,
+        };
         Coupler {
             plan,
             density,
@@ -202,6 +231,7 @@ impl Coupler {
             seconds: [0.0; 5],
             first: true,
             bodies: None,
+            surface,
         }
     }
 
@@ -275,6 +305,7 @@ impl Coupler {
             ),
         }
         gather(&self.eps, &self.solid.particle_cells, &mut self.eps_p);
+        self.resolve_surface(s);
         // The pressure gradient the solids feel: with smoothing, the transposed smoothing of
         // the fluid's, so that the particles' pressure-gradient forces add up to what the
         // fluid's -eps grad p leaves to its (smoothed) solid volume; else the fluid's own.
@@ -368,6 +399,21 @@ impl Coupler {
             Some(b) => &b.exchange_cells,
             None => &self.solid.particle_cells,
         };
+        // With the resolved surface the implicit exchange hands the fluid alpha K_p with the
+        // velocity v / alpha: minus K_p (alpha u_cell - v), the drag the particle got.
+        let (k_exchange, v_exchange): (&[f64], &[Vec3]) = match &mut self.surface {
+            Some(sf) if self.plan.exchange == ExchangeMode::Implicit => {
+                sf.k_exchange.clear();
+                sf.v_exchange.clear();
+                for i in 0..n {
+                    let a = sf.alpha[i];
+                    sf.k_exchange.push(a * self.k_p[i]);
+                    sf.v_exchange.push(vec3::scale(s.velocity[i], 1.0 / a));
+                }
+                (&sf.k_exchange, &sf.v_exchange)
+            }
+            _ => (&self.k_p, &s.velocity),
+        };
         let volumes = match fluid.cells() {
             FluidCells::Grid(g) => CellVolumes::of_grid(g),
             FluidCells::Mesh(_) => CellVolumes::PerCell(&self.mesh_volumes),
@@ -376,8 +422,8 @@ impl Coupler {
             &volumes,
             self.plan.exchange,
             &ParticleExchange {
-                drag_coefficient: &self.k_p,
-                velocity: &s.velocity,
+                drag_coefficient: k_exchange,
+                velocity: v_exchange,
                 fluid_velocity: &self.uf,
                 other_forces: &self.exchange_other,
                 cells: exchange_cells,

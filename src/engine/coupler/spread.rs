@@ -3,6 +3,7 @@
 //! optional smoothing), or whole into each particle's located cell on a mesh; with the
 //! volume balance and the losses kept.
 
+use crate::coupling::interpolate::gather;
 use crate::coupling::void_fraction::mesh::centre_void_fraction_on_cells;
 use crate::coupling::void_fraction::{
     move_out_of_closed_cells, smooth_diffusion, spread_solid_volume_into,
@@ -12,6 +13,7 @@ use crate::engine::coupler::Coupler;
 use crate::fluid::{FluidCells, FluidSide};
 use crate::grid::{CellIndex, Grid};
 use crate::particles::ParticleState;
+use crate::vec3;
 
 impl Coupler {
     /// The void fraction of the particles now (also the first call's "old" one). On a mesh,
@@ -135,6 +137,43 @@ impl Coupler {
                 .losses
                 .worst_clamp_fraction
                 .max(clamp.volume_lost / total);
+        }
+        if let Some(sf) = &mut self.surface {
+            let radii: &[f64] = match &self.bodies {
+                Some(b) => &b.radii,
+                None => &s.radius,
+            };
+            sf.columns.fill(grid, &s.position, radii);
+            sf.columns
+                .void_fraction_seen(grid, &self.eps, self.plan.min_void_fraction, &mut sf.eps_seen);
+        }
+    }
+
+    /// With the resolved bed surface: each particle's void fraction the one its cells' solid
+    /// gives below the surface, and its fluid velocity the interstitial one there,
+    /// alpha u with alpha = eps_cell / eps_seen (the fluid's superficial velocity kept).
+    /// Large bodies keep theirs (their own models set their drag).
+    pub(super) fn resolve_surface(&mut self, s: &ParticleState) {
+        let Some(sf) = &mut self.surface else {
+            return;
+        };
+        let n = s.len();
+        sf.eps_p.resize(n, 1.0);
+        gather(&sf.eps_seen, &self.solid.particle_cells, &mut sf.eps_p);
+        sf.alpha.clear();
+        sf.alpha.resize(n, 1.0);
+        let body_rows = self.bodies.as_ref().map(|b| &b.radii);
+        for i in 0..n {
+            if body_rows.is_some_and(|r| r[i] == 0.0 && s.radius[i] > 0.0) {
+                continue;
+            }
+            let seen = sf.eps_p[i];
+            if seen > 0.0 && seen < self.eps_p[i] {
+                let a = self.eps_p[i] / seen;
+                sf.alpha[i] = a;
+                self.eps_p[i] = seen;
+                self.uf[i] = vec3::scale(self.uf[i], a);
+            }
         }
     }
 }

@@ -85,20 +85,35 @@ pub(crate) fn assemble(fs: &FaceSet, u: &[f64], inp: &MomentumInputs, sys: &mut 
         }
         let [lo, hi] = fs.cells[f];
         // Face averages of the two cells (one cell on an outlet face).
-        let (mut eps_f, mut ke, mut kus, mut src, mut count) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        let (mut eps_f, mut count) = (0.0, 0.0);
         for c in [lo, hi] {
             if c != NONE {
-                let c = c as usize;
-                let k = k_eff(c);
-                eps_f += eps[c];
-                ke += k;
-                kus += k * inp.particle_velocity[c][d];
-                src += inp.explicit_source[c][d];
+                eps_f += eps[c as usize];
                 count += 1.0;
             }
         }
         let inv = 1.0 / count;
         eps_f *= inv;
+        // Each half of the face's control volume holds its own cell's packing: its drag acts
+        // on that half's interstitial velocity, the face's superficial velocity over the
+        // cell's void fraction, u_c = r u_f with r = eps_f / eps_c, and (model A) its pressure
+        // term is eps_c grad p, so that in the face's equation (eps_f grad p) the half counts
+        // r K_c (U_s,c - r u_f); model B (grad p alone) counts K_c / eps_c (U_s,c - r u_f).
+        // Where eps is uniform (r = 1) this is the plain average, and it differs from it by
+        // O(dz^2) where eps varies smoothly; across a bed surface it makes a steady packed
+        // bed's pressure drop exact (two resistances in series), where the plain average
+        // gives the bed's half cell the face's looser void fraction (first-order error).
+        let (mut ke, mut kus, mut src) = (0.0, 0.0, 0.0);
+        for c in [lo, hi] {
+            if c != NONE {
+                let c = c as usize;
+                let r = eps_f / eps[c];
+                let k = if model_a { k_eff(c) * r } else { k_eff(c) };
+                ke += k * r;
+                kus += k * inp.particle_velocity[c][d];
+                src += inp.explicit_source[c][d];
+            }
+        }
         ke *= inv;
         kus *= inv;
         src *= inv;

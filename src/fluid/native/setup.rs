@@ -254,7 +254,7 @@ impl NativeFluid {
             boundaries,
             grid,
         };
-        fluid.update_cell_fields();
+        fluid.update_cell_fields(None);
         fluid.last_cfl = fluid.courant(1.0).0;
         Ok(fluid)
     }

@@ -166,7 +166,12 @@ impl NativeFluid {
     }
 
     /// Cell-centred velocity and pressure gradient from the face fields.
-    pub(super) fn update_cell_fields(&mut self) {
+    /// The cell-centred velocity and pressure gradient from the faces. The velocity of a
+    /// cell is its interstitial velocity from the superficial velocity of its faces,
+    /// (eps_f1 u_f1 + eps_f2 u_f2) / (2 eps_c) per component (`void_fraction` the cells'
+    /// eps; none: eps = 1): the velocity the particles of the cell see, consistent with the
+    /// drag the faces' halves apply (momentum.rs), so the exchange balances exactly.
+    pub(super) fn update_cell_fields(&mut self, void_fraction: Option<&[f64]>) {
         let g = &self.grid;
         for k in 0..g.cells[2] {
             for j in 0..g.cells[1] {
@@ -181,7 +186,9 @@ impl NativeFluid {
                         let fs = &self.faces[d];
                         let fl = fs.of_cell([i, j, k], 0);
                         let fh = fs.of_cell([i, j, k], 1);
-                        self.velocity[c][d] = 0.5 * (self.u[d][fl] + self.u[d][fh]);
+                        let e = &self.eps_face[d];
+                        let superficial = 0.5 * (e[fl] * self.u[d][fl] + e[fh] * self.u[d][fh]);
+                        self.velocity[c][d] = superficial / void_fraction.map_or(1.0, |v| v[c]);
                         let mut sum = 0.0;
                         let mut n = 0.0;
                         for f in [fl, fh] {
@@ -381,7 +388,7 @@ impl NativeFluid {
                 cfl: self.last_cfl,
             });
         }
-        self.update_cell_fields();
+        self.update_cell_fields(Some(ex.void_fraction));
         let (cfl, worst) = self.courant(dt);
         if cfl > self.max_cfl {
             return Err(FluidError::CflExceeded {
