@@ -203,8 +203,8 @@ pub struct CouplingSpec {
     /// Fluid velocity at the particle: `cell` (default) or `trilinear`.
     #[serde(default)]
     pub interpolation: InterpolationMethod,
-    /// The void fraction the particles of a bed's surface cell see: `resolved` (default: the
-    /// cell's solid resolved along gravity) or `cell` (the cell's own).
+    /// The void fraction the particles of a bed's surface cell see: `cell` (default: the
+    /// cell's own) or `resolved` (the cell's solid resolved along gravity; model A).
     #[serde(default)]
     pub bed_surface: BedSurface,
     /// Fluid forces besides drag. Default `["pressure_gradient"]` (which carries buoyancy,

@@ -32,8 +32,8 @@ use std::f64::consts::PI;
 
 named_enum!(
     /// The void fraction the particles of a bed's surface cell see.
-    BedSurface, "bed surface model", default = Resolved, {
-        /// The cell's own (the void-fraction model's) value.
+    BedSurface, "bed surface model", default = Cell, {
+        /// The cell's own (the void-fraction model's) value (default).
         Cell => "cell",
         /// The cell's solid resolved along gravity (module doc).
         Resolved => "resolved",

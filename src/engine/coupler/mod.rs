@@ -125,10 +125,12 @@ struct SurfaceBuffers {
     /// particles see.
     columns: SolidColumns,
     eps_seen: Vec<f64>,
-    /// Per particle: that void fraction gathered, and eps_cell / eps_seen (the factor from
-    /// the cell's interstitial velocity to the one the particle sees).
+    /// Per particle: that void fraction gathered; alpha = eps_cell / eps_seen (the factor
+    /// from the cell's interstitial velocity to the one the particle sees); and
+    /// (1 - eps_seen) / (1 - eps_cell), the cell's height over the height its solid fills.
     eps_p: Vec<f64>,
     alpha: Vec<f64>,
+    pressure_factor: Vec<f64>,
     /// The exchange's drag coefficients alpha K_p and velocities v / alpha (implicit).
     k_exchange: Vec<f64>,
     v_exchange: Vec<Vec3>,
@@ -325,6 +327,13 @@ impl Coupler {
         if self.needs.pressure_gradient {
             self.gradp_p.resize(n, [0.0; 3]);
             gather(gradp, &self.solid.particle_cells, &mut self.gradp_p);
+            if let Some(sf) = &self.surface {
+                // A resolved surface cell's pressure drop happens over the height its solid
+                // fills: there the gradient is the cell's over that height.
+                for (g, &f) in self.gradp_p.iter_mut().zip(&sf.pressure_factor) {
+                    *g = vec3::scale(*g, f);
+                }
+            }
         }
         if self.needs.viscous || self.needs.lift || self.needs.virtual_mass {
             self.derive_fields(
@@ -399,16 +408,27 @@ impl Coupler {
             Some(b) => &b.exchange_cells,
             None => &self.solid.particle_cells,
         };
-        // With the resolved surface the implicit exchange hands the fluid alpha K_p with the
-        // velocity v / alpha: minus K_p (alpha u_cell - v), the drag the particle got.
+        // With the resolved surface the implicit exchange hands the fluid alpha^2 K_p with
+        // the velocity v / alpha: minus alpha K_p (alpha u_cell - v), alpha times the drag
+        // the particle got. The fluid's -eps_cell grad p balances it with the pressure drop
+        // the drag makes in the filled height (eps_seen grad p_seen there); the particles'
+        // pressure-gradient force over that height (pressure_factor) takes the rest, so the
+        // sum over fluid and particles stays the pressure force on the cell.
         let (k_exchange, v_exchange): (&[f64], &[Vec3]) = match &mut self.surface {
-            Some(sf) if self.plan.exchange == ExchangeMode::Implicit => {
+            Some(sf) => {
+                // Explicit: alpha K_p (u_p - v) with u_p = alpha u_cell, the velocity seen.
+                let implicit = self.plan.exchange == ExchangeMode::Implicit;
                 sf.k_exchange.clear();
                 sf.v_exchange.clear();
                 for i in 0..n {
                     let a = sf.alpha[i];
-                    sf.k_exchange.push(a * self.k_p[i]);
-                    sf.v_exchange.push(vec3::scale(s.velocity[i], 1.0 / a));
+                    if implicit {
+                        sf.k_exchange.push(a * a * self.k_p[i]);
+                        sf.v_exchange.push(vec3::scale(s.velocity[i], 1.0 / a));
+                    } else {
+                        sf.k_exchange.push(a * self.k_p[i]);
+                        sf.v_exchange.push(s.velocity[i]);
+                    }
                 }
                 (&sf.k_exchange, &sf.v_exchange)
             }

@@ -144,8 +144,12 @@ impl Coupler {
                 None => &s.radius,
             };
             sf.columns.fill(grid, &s.position, radii);
-            sf.columns
-                .void_fraction_seen(grid, &self.eps, self.plan.min_void_fraction, &mut sf.eps_seen);
+            sf.columns.void_fraction_seen(
+                grid,
+                &self.eps,
+                self.plan.min_void_fraction,
+                &mut sf.eps_seen,
+            );
         }
     }
 
@@ -162,6 +166,8 @@ impl Coupler {
         gather(&sf.eps_seen, &self.solid.particle_cells, &mut sf.eps_p);
         sf.alpha.clear();
         sf.alpha.resize(n, 1.0);
+        sf.pressure_factor.clear();
+        sf.pressure_factor.resize(n, 1.0);
         let body_rows = self.bodies.as_ref().map(|b| &b.radii);
         for i in 0..n {
             if body_rows.is_some_and(|r| r[i] == 0.0 && s.radius[i] > 0.0) {
@@ -171,6 +177,7 @@ impl Coupler {
             if seen > 0.0 && seen < self.eps_p[i] {
                 let a = self.eps_p[i] / seen;
                 sf.alpha[i] = a;
+                sf.pressure_factor[i] = (1.0 - seen) / (1.0 - self.eps_p[i]);
                 self.eps_p[i] = seen;
                 self.uf[i] = vec3::scale(self.uf[i], a);
             }
