@@ -3,8 +3,8 @@
 //!
 //! - terminal settling of one sphere against Schiller & Naumann's force balance (two-way and
 //!   one-way coupling), `cases/settling_sphere.toml`;
-//! - the pressure drop of a fixed bed against Ergun (1952) at 0.002, 0.01, 0.02 m/s, and its
-//!   first-order convergence in the cell size, `cases/ergun.toml`;
+//! - the pressure drop of a fixed bed against Ergun (1952) at 0.002, 0.01, 0.02 m/s, with
+//!   its surface on a face and inside a cell, `cases/ergun.toml`;
 //! - a bubbling bed's pressure drop against its buoyant weight per area,
 //!   `cases/fluidized_bed.toml`;
 //! - laminar plane channel flow against Poiseuille, `cases/channel.toml` (fluid only);
@@ -193,20 +193,22 @@ fn ergun_pressure_drop(eps: f64, length: f64, d: f64, u: f64, rho: f64, mu: f64)
             + 1.75 * phi * rho * u * u / (eps.powi(3) * d))
 }
 
-/// Relative error of the Ergun case's pressure drop at inlet velocity `u` and `nz` z-cells,
-/// Ergun evaluated at the run's own void fraction, bed height, diameter and velocity.
-fn ergun_error(u: f64, nz: usize) -> f64 {
-    let overrides = vec![
+/// Relative error of the Ergun case's pressure drop at inlet velocity `u` with `nz` z-cells
+/// and the overrides `extra`, Ergun evaluated at the run's own void fraction (the bed's,
+/// independent of the cells), bed height, diameter and velocity.
+fn ergun_error(u: f64, nz: usize, extra: &[&str]) -> f64 {
+    let mut overrides = vec![
         format!(
             "fluid.boundaries.z_min={{ type = \"velocity_inlet\", velocity = [0.0, 0.0, {u:e}] }}"
         ),
         format!("fluid.cells=[5,5,{nz}]"),
     ];
+    overrides.extend(extra.iter().map(|s| s.to_string()));
     let (scene, s) = run("ergun", &overrides);
     let fluid = scene.fluid.as_ref().unwrap();
     let (rho, mu) = (fluid.density.unwrap(), fluid.viscosity.unwrap());
-    let eps = metric(&s, "void_fraction_mean");
-    let length = metric(&s, "bed_height");
+    let eps = metric(&s, "bed_void_fraction");
+    let length = metric(&s, "bed_surface_height");
     let d = metric(&s, "particle_diameter");
     let u_s = metric(&s, "superficial_velocity");
     assert!(
@@ -217,34 +219,49 @@ fn ergun_error(u: f64, nz: usize) -> f64 {
     let dp = metric(&s, "pressure_drop");
     let e = rel(dp, reference);
     eprintln!(
-        "Ergun: U = {u} m/s, {nz} z-cells: eps = {eps:.4}, L = {length:.5} m, dp = {dp:.3} Pa against {reference:.3} Pa ({:+.2} %)",
+        "Ergun: U = {u} m/s, {nz} z-cells {extra:?}: eps = {eps:.4}, L = {length:.5} m, dp = {dp:.3} Pa against {reference:.3} Pa ({:+.2} %)",
         100.0 * e
     );
     e
 }
 
 #[test]
-fn ergun_pressure_drop_within_five_percent_and_first_order_in_dz() {
+fn ergun_pressure_drop_exact_when_the_bed_surface_lies_on_a_face() {
     for u in [0.002, 0.01, 0.02] {
-        let coarse = ergun_error(u, 15);
-        let fine = ergun_error(u, 30);
-        // Tolerance 5 % (issue 3; CFDEM's Ergun test accepts about the same): the bed's
-        // void fraction is uniform (the lattice is aligned with the cells), so the only
-        // error is the staggered grid's: the z-face velocity at the bed surface sits between
-        // a bed cell and a free cell and sees their averaged drag, which cuts the drag of
-        // half a cell layer out of L: -3.65 % at 15 cells (dz = 2 mm over a 16 mm bed).
-        for (nz, e) in [(15, coarse), (30, fine)] {
-            assert!(e.abs() < 0.05, "U = {u}, {nz} cells: {:+.2} %", 100.0 * e);
+        // The lattice is aligned with the cells (8 spheres per cell) and the bed's top on a
+        // face: the bed's cells all hold its void fraction, and the drag per half of a
+        // face's control volume (docs/models.md, "Grid and discretisation") makes the bed
+        // and the free fluid above two resistances in series, so what is left is the
+        // pressure solver's tolerance (1e-8) and the iteration of the quadratic drag:
+        // measured within 0.01 %. 0.2 % leaves room for a different machine's rounding in
+        // the CG and nothing for a first-order surface error (-3.7 % at 15 cells when a
+        // face averaged the two cells' drag).
+        for nz in [15, 30] {
+            let e = ergun_error(u, nz, &[]);
+            assert!(e.abs() < 0.002, "U = {u}, {nz} cells: {:+.3} %", 100.0 * e);
         }
-        // That error is the discretisation, not the model: first order in dz, halved when
-        // the cells are (measured ratio 0.499). Below 0.6 allows for the surface's position
-        // within its cell changing with the grid.
-        let ratio = fine.abs() / coarse.abs();
-        assert!(
-            ratio < 0.6,
-            "U = {u}: error {coarse:+.4} at 15 cells, {fine:+.4} at 30: ratio {ratio:.3}"
-        );
     }
+}
+
+#[test]
+fn ergun_pressure_drop_with_the_bed_surface_inside_a_cell() {
+    // Six z-cells of 5 mm over the 16 mm bed: the top cell holds 1 mm of bed under 4 mm of
+    // fluid (the lattice's layers are 1 mm, so the cells below hold whole layers). With the
+    // cell's own void fraction (0.895) its particles see a loose suspension's drag and the
+    // pressure drop is 6 % low (measured -6.2 %); the resolved surface gives them the layer's
+    // packing, and the fluid that drag over the layer's height: Ergun's again, to the same
+    // 0.2 % as the aligned grid. The "cell" bound (-4 %) is the error of one cell of a
+    // sixteenth of the bed at a fifth of its drag or less, so it shows the surface is the
+    // cause.
+    let divided = "coupling.void_fraction=\"divided\"";
+    let cell = ergun_error(0.01, 6, &[divided, "coupling.bed_surface=\"cell\""]);
+    let resolved = ergun_error(0.01, 6, &[divided, "coupling.bed_surface=\"resolved\""]);
+    assert!(cell < -0.04, "cell: {:+.2} %", 100.0 * cell);
+    assert!(
+        resolved.abs() < 0.002,
+        "resolved: {:+.3} %",
+        100.0 * resolved
+    );
 }
 
 // ---------------------------------------------------------------------------------------
@@ -340,8 +357,9 @@ fn wen_yu_form(d: f64, rho_p: f64, rho: f64, mu: f64, c1: f64, c2: f64) -> f64 {
     re * mu / (rho * d)
 }
 
-/// Columns `time` and `pressure_drop` of a run's timeseries.csv.
-fn pressure_drop_series(dir: &Path) -> Vec<(f64, f64)> {
+/// Columns `time`, `pressure_drop` and `mean_height` (the particles' mean centre height,
+/// m) of a run's timeseries.csv.
+fn pressure_drop_series(dir: &Path) -> Vec<(f64, f64, f64)> {
     let text = std::fs::read_to_string(dir.join("timeseries.csv")).expect("timeseries.csv");
     let mut lines = text
         .lines()
@@ -353,13 +371,25 @@ fn pressure_drop_series(dir: &Path) -> Vec<(f64, f64)> {
             .position(|h| h.trim() == name)
             .unwrap_or_else(|| panic!("timeseries.csv has no column {name}: {header:?}"))
     };
-    let (t, p) = (col("time"), col("pressure_drop"));
+    let (t, p, h) = (col("time"), col("pressure_drop"), col("mean_height"));
     lines
         .map(|l| {
             let v: Vec<f64> = l.split(',').map(|x| x.trim().parse().unwrap()).collect();
-            (v[t], v[p])
+            (v[t], v[p], v[h])
         })
         .collect()
+}
+
+/// Ergun's minimum fluidization velocity at void fraction `eps`: the U at which Ergun's
+/// pressure drop over a bed equals its buoyant weight per area,
+/// (rho_p - rho) g = 150 phi mu U / (eps^3 d^2) + 1.75 rho U^2 / (eps^3 d) (both sides over
+/// L phi), the positive root.
+fn ergun_minimum_fluidization(eps: f64, d: f64, rho_p: f64, rho: f64, mu: f64) -> f64 {
+    let phi = 1.0 - eps;
+    let a2 = 1.75 * rho / (eps.powi(3) * d);
+    let a1 = 150.0 * phi * mu / (eps.powi(3) * d * d);
+    let c = (rho_p - rho) * G;
+    (-a1 + (a1 * a1 + 4.0 * a2 * c).sqrt()) / (2.0 * a2)
 }
 
 /// Least-squares fit dp = a U + b U^2 (Ergun's form, through the origin).
@@ -376,18 +406,34 @@ fn fit_ergun_form(points: &[(f64, f64)]) -> (f64, f64) {
     ((s1y * s4 - s2y * s3) / det, (s2 * s2y - s3 * s1y) / det)
 }
 
-#[test]
-fn fluidization_curve_gives_the_minimum_fluidization_velocity() {
-    let _long = LONG_RUN.lock().unwrap_or_else(|e| e.into_inner());
+/// What a fluidization-curve run gives (`fluidization_curve` with `overrides`).
+struct Curve {
+    u_mf: f64,
+    /// Ergun's U_mf at the packed bed's void fraction, and that void fraction.
+    ergun: f64,
+    eps_packed: f64,
+    wen_yu: f64,
+    grace: f64,
+    chitester: f64,
+    packed_samples: usize,
+    plateau_mean: f64,
+    plateau_samples: usize,
+}
+
+fn fluidization_curve(overrides: &[String]) -> Curve {
     let dir = tempfile::tempdir().unwrap();
-    let (scene, s) = run_in("fluidization_curve", &[], dir.path());
+    let (scene, s) = run_in("fluidization_curve", overrides, dir.path());
     let fluid = scene.fluid.as_ref().unwrap();
     let (rho, mu) = (fluid.density.unwrap(), fluid.viscosity.unwrap());
-    let d = match &scene.particles[0].diameter {
+    let group = &scene.particles[0];
+    let d = match &group.diameter {
         Some(scene::Diameter::Fixed(d)) => *d,
         other => panic!("diameter {other:?}"),
     };
+    let count = group.count as f64;
     let rho_p = scene.materials["beads"].density;
+    let area =
+        (scene.domain.max[0] - scene.domain.min[0]) * (scene.domain.max[1] - scene.domain.min[1]);
     // The inlet: velocity [0, 0, 1] times a ramp from 0 to `top` over `ramp` seconds.
     let (top, ramp) = match &fluid.boundaries.z_min {
         Some(scene::fluid::BoundarySpec::VelocityInlet {
@@ -402,7 +448,10 @@ fn fluidization_curve_gives_the_minimum_fluidization_velocity() {
     let inlet = |t: f64| top * (t / ramp).min(1.0);
     let w = metric(&s, "buoyant_weight_per_area");
     let series = pressure_drop_series(dir.path());
-    let curve: Vec<(f64, f64, f64)> = series.iter().map(|(t, p)| (*t, inlet(*t), *p)).collect();
+    let curve: Vec<(f64, f64, f64, f64)> = series
+        .iter()
+        .map(|(t, p, h)| (*t, inlet(*t), *p, *h))
+        .collect();
 
     // The standard construction (Kunii & Levenspiel, Fluidization Engineering, 2nd ed. 1991,
     // ch. 3): fit the rising packed-bed branch and intersect it with the plateau at the
@@ -413,68 +462,137 @@ fn fluidization_curve_gives_the_minimum_fluidization_velocity() {
         .iter()
         .position(|c| c.2 >= 0.8 * w)
         .expect("the pressure drop reaches the bed's weight");
-    let packed: Vec<(f64, f64)> = curve[..first_high]
-        .iter()
-        .filter(|c| c.0 >= 0.15)
-        .map(|c| (c.1, c.2))
-        .collect();
-    assert!(packed.len() >= 20, "{} packed-bed samples", packed.len());
-    let (a, b) = fit_ergun_form(&packed);
-    let worst_residual = packed
+    let packed: Vec<&(f64, f64, f64, f64)> =
+        curve[..first_high].iter().filter(|c| c.0 >= 0.15).collect();
+    let points: Vec<(f64, f64)> = packed.iter().map(|c| (c.1, c.2)).collect();
+    let (a, b) = fit_ergun_form(&points);
+    let worst_residual = points
         .iter()
         .map(|(u, p)| (p - a * u - b * u * u).abs())
         .fold(0.0, f64::max);
     let u_mf = (-a + (a * a + 4.0 * b * w).sqrt()) / (2.0 * b);
-    let wen_yu = wen_yu_minimum_fluidization(d, rho_p, rho, mu);
-    // Two correlations of the same form with other constants, for the spread at this Ar:
-    // Grace (1982): 27.2, 0.0408; Chitester, Kornosky, Fan & Danko (1984): 28.7, 0.0494.
-    let grace = wen_yu_form(d, rho_p, rho, mu, 27.2, 0.0408);
-    let chitester = wen_yu_form(d, rho_p, rho, mu, 28.7, 0.0494);
-    let e = rel(u_mf, wen_yu);
+    // The packed bed's own void fraction over those samples: 1 - V_p / (A H), H twice the
+    // particles' mean centre height (the solid's centroid; equal spheres).
+    let solid = count * std::f64::consts::PI / 6.0 * d.powi(3);
+    let eps_packed = packed
+        .iter()
+        .map(|c| 1.0 - solid / (area * 2.0 * c.3))
+        .sum::<f64>()
+        / packed.len() as f64;
     let plateau: Vec<f64> = curve
         .iter()
         .filter(|c| c.1 >= 1.3 * u_mf)
         .map(|c| c.2)
         .collect();
-    let plateau_mean = plateau.iter().sum::<f64>() / plateau.len() as f64;
+    let c = Curve {
+        u_mf,
+        ergun: ergun_minimum_fluidization(eps_packed, d, rho_p, rho, mu),
+        eps_packed,
+        wen_yu: wen_yu_minimum_fluidization(d, rho_p, rho, mu),
+        // Two correlations of the same form with other constants, for the spread at this Ar:
+        // Grace (1982): 27.2, 0.0408; Chitester, Kornosky, Fan & Danko (1984): 28.7, 0.0494.
+        grace: wen_yu_form(d, rho_p, rho, mu, 27.2, 0.0408),
+        chitester: wen_yu_form(d, rho_p, rho, mu, 28.7, 0.0494),
+        packed_samples: packed.len(),
+        plateau_mean: plateau.iter().sum::<f64>() / plateau.len() as f64,
+        plateau_samples: plateau.len(),
+    };
     eprintln!(
-        "fluidization curve: packed branch dp = {a:.2} U + {b:.2} U^2 ({} samples, worst residual {:.2} % of W), W = {w:.2} Pa",
-        packed.len(),
-        100.0 * worst_residual / w
+        "fluidization curve {overrides:?}: packed branch dp = {a:.2} U + {b:.2} U^2 ({} samples, worst residual {:.2} % of W, eps {:.4}), W = {w:.2} Pa",
+        c.packed_samples,
+        100.0 * worst_residual / w,
+        c.eps_packed
     );
     eprintln!(
-        "  U_mf = {u_mf:.4} m/s; Wen & Yu {wen_yu:.4} m/s ({:+.1} %), Grace {grace:.4}, Chitester et al. {chitester:.4}",
-        100.0 * e
+        "  U_mf = {u_mf:.4} m/s; Ergun at the packed bed's eps {:.4} ({:+.1} %); Wen & Yu {:.4} m/s ({:+.1} %), Grace {:.4}, Chitester et al. {:.4}",
+        c.ergun,
+        100.0 * rel(u_mf, c.ergun),
+        c.wen_yu,
+        100.0 * rel(u_mf, c.wen_yu),
+        c.grace,
+        c.chitester
     );
     eprintln!(
-        "  plateau above 1.3 U_mf: {plateau_mean:.2} Pa over {} samples ({:+.2} % of W)",
-        plateau.len(),
-        100.0 * rel(plateau_mean, w)
+        "  plateau above 1.3 U_mf: {:.2} Pa over {} samples ({:+.2} % of W)",
+        c.plateau_mean,
+        c.plateau_samples,
+        100.0 * rel(c.plateau_mean, w)
     );
     // The packed branch has Ergun's form: the fit leaves under 2 % of W.
     assert!(a > 0.0 && b > 0.0, "fit a = {a}, b = {b}");
     assert!(
+        c.packed_samples >= 20,
+        "{} packed-bed samples",
+        c.packed_samples
+    );
+    assert!(
         worst_residual < 0.02 * w,
         "packed-branch residual {worst_residual} Pa"
     );
+    // The plateau: instantaneous samples (every 0.01 s) of a bed ten diameters or fewer
+    // wide that slugs, near U_mf partly defluidized: within 10 % of W (the 5 % check on a
+    // long average is the fluidized bed's).
+    assert!(
+        c.plateau_samples >= 10,
+        "{} plateau samples",
+        c.plateau_samples
+    );
+    assert!(
+        rel(c.plateau_mean, w).abs() < 0.10,
+        "plateau {} Pa, W {w} Pa",
+        c.plateau_mean
+    );
+    c
+}
+
+/// The model's own U_mf is Ergun's at the packed bed's void fraction (the drag law is
+/// Ergun's below eps 0.8): within 5 %, with about 5 cells over the bed's height (dz = 4 mm
+/// over a 21 mm bed). 5 %: Ergun's U_mf moves about 9 % per 0.01 of void fraction, and the
+/// packed bed's own void fraction is read to a few thousandths (its loose floor and top
+/// layers); the fit and the plateau add under 1 %. Measured +0.6 % (1.2 mm beads) and
+/// -0.5 % (2 mm); before the drag per half face (docs/models.md) +6 %, from the bed's top
+/// cell.
+fn assert_ergun_minimum_fluidization(c: &Curve) {
+    let e = rel(c.u_mf, c.ergun);
+    assert!(
+        e.abs() < 0.05,
+        "U_mf {} m/s against Ergun's {} at eps {}: {:+.1} %",
+        c.u_mf,
+        c.ergun,
+        c.eps_packed,
+        100.0 * e
+    );
+}
+
+#[test]
+fn fluidization_curve_gives_the_minimum_fluidization_velocity() {
+    let _long = LONG_RUN.lock().unwrap_or_else(|e| e.into_inner());
+    let c = fluidization_curve(&[]);
+    assert_ergun_minimum_fluidization(&c);
     // Tolerance 20 % against Wen & Yu: their correlation reproduces its own data with a
     // standard deviation of about 34 % (Wen & Yu 1966, AIChE J. 12, 610; as quoted by
     // Kunii & Levenspiel 1991), and the correlations of the same form disagree by 25 % at
     // this Archimedes number (Wen & Yu 0.339, Grace 0.378, Chitester et al. 0.424 m/s).
-    // The model's own U_mf is Ergun's at the bed's voidage (0.40 poured, which gives
-    // 0.36 m/s), lowered by the coarse cells' drag at the bed surface and floor. Measured
-    // +16.4 %, between Grace's and Chitester's.
+    // Measured +10.1 %, between Grace's and Chitester's: Ergun's at the poured bed's void
+    // fraction (0.406).
+    let e = rel(c.u_mf, c.wen_yu);
     assert!(
         e.abs() < 0.20,
-        "U_mf {u_mf} m/s against Wen & Yu {wen_yu}: {:+.1} %",
+        "U_mf {} m/s against Wen & Yu {}: {:+.1} %",
+        c.u_mf,
+        c.wen_yu,
         100.0 * e
     );
-    // The plateau: instantaneous samples (every 0.01 s) of a 2,000-particle bed ten
-    // diameters wide that slugs, near U_mf partly defluidized: within 10 % of W (the
-    // 5 % check on a long average is the fluidized bed's).
-    assert!(plateau.len() >= 10, "{} plateau samples", plateau.len());
-    assert!(
-        rel(plateau_mean, w).abs() < 0.10,
-        "plateau {plateau_mean} Pa, W {w} Pa"
-    );
+}
+
+#[test]
+fn fluidization_curve_of_larger_beads_gives_ergun_minimum_fluidization() {
+    // The same bed mass of 2 mm beads (432; Ar = 2.9e5, Wen & Yu's U_mf 0.60 m/s), the
+    // inlet ramped to 1.2 m/s: cells of 2 diameters, 5 over the bed.
+    let c = fluidization_curve(&[
+        "particles.0.diameter=0.002".to_string(),
+        "particles.0.count=432".to_string(),
+        "fluid.boundaries.z_min.function.to=1.2".to_string(),
+    ]);
+    assert_ergun_minimum_fluidization(&c);
 }

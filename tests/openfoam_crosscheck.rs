@@ -154,23 +154,22 @@ fn channel_profiles_native_and_openfoam_agree_within_one_percent() {
 }
 
 #[test]
-fn ergun_pressure_drop_within_three_percent_of_native() {
-    if !openfoam_available("ergun_pressure_drop_within_three_percent_of_native") {
+fn ergun_pressure_drop_of_openfoam_converges_to_native_and_ergun() {
+    if !openfoam_available("ergun_pressure_drop_of_openfoam_converges_to_native_and_ergun") {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    // The case's grid (15 cells over 30 mm, the bed's surface inside one cell layer) and
-    // twice as fine: the two solvers treat the face at the bed's surface differently (the
-    // staggered native grid averages K_sl onto the face, OpenFOAM's pressure equation
-    // interpolates eps^2 / a_P), a difference confined to that face, so it must shrink
-    // (about halve) when the cells halve. Measured, model A: -2.5 % and -1.2 %; model B:
-    // -4.0 % and -1.9 %, so model B is held to 3 % on the finer grid only.
-    for (model, bounds) in [("A", [0.03, 0.03]), ("B", [0.05, 0.03])] {
+    // The case's grid (15 cells over 30 mm, the bed's surface on a face) and twice as fine.
+    // The native staggered grid takes the drag per half of a face's control volume and is
+    // exact here (tests/coupled_validation.rs: within 0.01 % of Ergun). fluidizeFoam is
+    // collocated and interpolates eps^2 / a_P to the faces in its pressure equation, so the
+    // face at the bed's surface sees the two cells' mean: an error confined to that face, a
+    // half cell of drag out of the bed's 16 mm (a first-order error, 6 % at 15 cells). So
+    // both models must close the gap to the native result (and Ergun's) at first order:
+    // under 8 % at 15 cells, and at least 40 % less at 30 (measured, A and B: -6.1 %, -3.0 %).
+    for model in ["A", "B"] {
         let mut gaps = Vec::new();
-        for (cells, bound) in ["fluid.cells=[5,5,15]", "fluid.cells=[5,5,30]"]
-            .into_iter()
-            .zip(bounds)
-        {
+        for cells in ["fluid.cells=[5,5,15]", "fluid.cells=[5,5,30]"] {
             let formulation = format!("fluid.formulation=\"{model}\"");
             let scene = load("ergun", &[cells, &formulation]);
             let n = run(
@@ -186,10 +185,19 @@ fn ergun_pressure_drop_within_three_percent_of_native() {
                 &dir.path().join("o"),
             );
             let (dn, d_o) = (metric(&n, "pressure_drop"), metric(&o, "pressure_drop"));
-            let gap = (d_o - dn).abs() / dn;
+            let fluid = scene.fluid.as_ref().unwrap();
+            let ergun = fluidize::coupling::reference::ergun_pressure_drop(
+                metric(&n, "bed_void_fraction"),
+                metric(&n, "bed_surface_height"),
+                metric(&n, "particle_diameter"),
+                metric(&n, "superficial_velocity"),
+                fluid.density.unwrap(),
+                fluid.viscosity.unwrap(),
+            );
+            let gap = (d_o - dn) / dn;
             eprintln!(
-                "ergun model {model} {cells}: native {dn:.4} Pa, OpenFOAM {d_o:.4} Pa ({:+.3} %)",
-                100.0 * (d_o - dn) / dn
+                "ergun model {model} {cells}: native {dn:.4} Pa, OpenFOAM {d_o:.4} Pa ({:+.3} %), Ergun {ergun:.4} Pa",
+                100.0 * gap
             );
             assert_eq!(o.backends.fluid, "openfoam");
             // The inflow through z_min is the inlet's (OpenFOAM's boundary flows).
@@ -201,11 +209,18 @@ fn ergun_pressure_drop_within_three_percent_of_native() {
                 (uo - un).abs() < 1e-9 * un,
                 "superficial velocity {uo} against {un}"
             );
+            // Native: Ergun's to 0.2 % under either formulation (the pressure solver's
+            // tolerance and the drag's iteration; measured 0.01 %).
             assert!(
-                gap < bound,
-                "model {model} {cells}: pressure drop {d_o} Pa against native {dn} Pa"
+                (dn - ergun).abs() < 2e-3 * ergun,
+                "model {model} {cells}: native {dn} Pa against Ergun {ergun} Pa"
             );
-            gaps.push(gap);
+            // OpenFOAM below (a drag missing at the surface face, never added) and within 8 %.
+            assert!(
+                gap < 0.0 && gap > -0.08,
+                "model {model} {cells}: OpenFOAM {d_o} Pa against native {dn} Pa"
+            );
+            gaps.push(gap.abs());
         }
         assert!(
             gaps[1] < 0.6 * gaps[0],

@@ -408,31 +408,14 @@ impl Coupler {
             Some(b) => &b.exchange_cells,
             None => &self.solid.particle_cells,
         };
-        // With the resolved surface the implicit exchange hands the fluid alpha^2 K_p with
-        // the velocity v / alpha: minus alpha K_p (alpha u_cell - v), alpha times the drag
-        // the particle got. The fluid's -eps_cell grad p balances it with the pressure drop
-        // the drag makes in the filled height (eps_seen grad p_seen there); the particles'
-        // pressure-gradient force over that height (pressure_factor) takes the rest, so the
-        // sum over fluid and particles stays the pressure force on the cell.
+        // With the resolved surface the fluid gets alpha times the drag (spread.rs).
         let (k_exchange, v_exchange): (&[f64], &[Vec3]) = match &mut self.surface {
-            Some(sf) => {
-                // Explicit: alpha K_p (u_p - v) with u_p = alpha u_cell, the velocity seen.
-                let implicit = self.plan.exchange == ExchangeMode::Implicit;
-                sf.k_exchange.clear();
-                sf.v_exchange.clear();
-                for i in 0..n {
-                    let a = sf.alpha[i];
-                    if implicit {
-                        sf.k_exchange.push(a * a * self.k_p[i]);
-                        sf.v_exchange.push(vec3::scale(s.velocity[i], 1.0 / a));
-                    } else {
-                        sf.k_exchange.push(a * self.k_p[i]);
-                        sf.v_exchange.push(s.velocity[i]);
-                    }
-                }
-                (&sf.k_exchange, &sf.v_exchange)
-            }
-            _ => (&self.k_p, &s.velocity),
+            Some(sf) => sf.exchange(
+                &self.k_p,
+                &s.velocity,
+                self.plan.exchange == ExchangeMode::Implicit,
+            ),
+            None => (&self.k_p, &s.velocity),
         };
         let volumes = match fluid.cells() {
             FluidCells::Grid(g) => CellVolumes::of_grid(g),

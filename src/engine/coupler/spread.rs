@@ -9,11 +9,11 @@ use crate::coupling::void_fraction::{
     move_out_of_closed_cells, smooth_diffusion, spread_solid_volume_into,
     void_fraction_in_open_cells_into,
 };
-use crate::engine::coupler::Coupler;
+use crate::engine::coupler::{Coupler, SurfaceBuffers};
 use crate::fluid::{FluidCells, FluidSide};
 use crate::grid::{CellIndex, Grid};
 use crate::particles::ParticleState;
-use crate::vec3;
+use crate::vec3::{self, Vec3};
 
 impl Coupler {
     /// The void fraction of the particles now (also the first call's "old" one). On a mesh,
@@ -182,5 +182,34 @@ impl Coupler {
                 self.uf[i] = vec3::scale(self.uf[i], a);
             }
         }
+    }
+}
+
+impl SurfaceBuffers {
+    /// What the exchange hands the fluid with the resolved surface: alpha times the drag
+    /// the particle got. Implicit: alpha^2 K_p with the velocity v / alpha, minus
+    /// alpha K_p (alpha u_cell - v); explicit: alpha K_p with v and the velocity seen,
+    /// alpha u_cell. The fluid's -eps_cell grad p balances it with the pressure drop the
+    /// drag makes over the filled height (eps_seen grad p_seen there); the particles'
+    /// pressure-gradient force over that height (`pressure_factor`) takes the rest, so
+    /// fluid and particles together still get the cell's pressure force.
+    pub(super) fn exchange(
+        &mut self,
+        k_p: &[f64],
+        velocity: &[Vec3],
+        implicit: bool,
+    ) -> (&[f64], &[Vec3]) {
+        self.k_exchange.clear();
+        self.v_exchange.clear();
+        for ((&a, &k), &v) in self.alpha.iter().zip(k_p).zip(velocity) {
+            if implicit {
+                self.k_exchange.push(a * a * k);
+                self.v_exchange.push(vec3::scale(v, 1.0 / a));
+            } else {
+                self.k_exchange.push(a * k);
+                self.v_exchange.push(v);
+            }
+        }
+        (&self.k_exchange, &self.v_exchange)
     }
 }
