@@ -254,10 +254,18 @@ fn dimer_bounces_with_the_material_restitution() {
 /// A triplet dropped from ~1.5 cm comes to rest lying flat: the kinetic energy decays to
 /// below 1e-6 of the potential energy it fell through, no blow-up, and its centre of mass
 /// rests at one member radius above the floor within 1 % (the Hertz overlap under its weight
-/// is ~2.6 um, 0.1 % of the radius).
+/// is ~2.6 um, 0.1 % of the radius). The box is widened to 10 cm for this test so that the
+/// triplet cannot end propped against a side wall (in the 4 cm box it bounced there and
+/// rested on the floor and the wall, tilted: a rest, but not the one this test is about).
 #[test]
 fn dropped_triplet_comes_to_rest_flat() {
-    let plan = load(DROP, &[]);
+    let plan = load(
+        DROP,
+        &[
+            "domain.min=[-0.05, -0.05, 0.0]",
+            "domain.max=[0.05, 0.05, 0.04]",
+        ],
+    );
     assert!(plan.has(Effect::RigidClumps));
     let mut dem = NativeDem::new(&plan).unwrap();
     let z0 = dem.clumps().unwrap().position[0][2];

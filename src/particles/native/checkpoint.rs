@@ -142,7 +142,7 @@ impl NativeDem {
         if let Some(c) = &mut self.clumps {
             c.restore(cp, n).map_err(DemError::Checkpoint)?;
         }
-        self.refresh_contact_mass();
+        self.refresh_rigid_rows();
         self.buffers.clear();
         self.tracked = self
             .state

@@ -54,18 +54,6 @@ pub struct ClumpSet {
 }
 
 impl ClumpSet {
-    /// The masses the contacts damp with: `mass` with each member's replaced by its clump's.
-    pub fn contact_masses(&self, mass: &[f64], out: &mut Vec<f64>) {
-        out.clear();
-        out.extend_from_slice(mass);
-        for b in 0..self.template.len() {
-            let m = self.templates[self.template[b]].mass;
-            for &i in &self.members[self.start[b]..self.start[b + 1]] {
-                out[i] = m;
-            }
-        }
-    }
-
     pub fn new(plan: &ClumpPlan) -> ClumpSet {
         let nb = plan.bodies.len();
         let mut set = ClumpSet {

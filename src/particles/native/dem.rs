@@ -7,6 +7,7 @@ use crate::particles::native::clump;
 use crate::particles::native::config::Config;
 use crate::particles::native::integrate::{kick, kick_implicit, rotation_kick};
 use crate::particles::native::neighbour::{HistoryKinds, NeighbourList};
+use crate::particles::native::rigid_contact::RigidContacts;
 use crate::particles::native::stage_clock::{Stage, StageClock, STAGES};
 use crate::particles::native::walls::WallList;
 use crate::particles::{
@@ -45,12 +46,11 @@ pub struct NativeDem {
     pub(super) fluid: Option<FluidLoad>,
     /// Rigid clumps, when the scene has `[[clumps]]` (their members are among the particles).
     pub(super) clumps: Option<clump::ClumpSet>,
-    /// The mass each particle's contacts are damped with: a clump member's is its clump's
-    /// (as LAMMPS's granular pair styles take a rigid body's mass, `mass_rigid`), so that a
-    /// clump bounces with its material's restitution. Filled at the start and whenever the
-    /// rows move ([`NativeDem::refresh_contact_mass`]); empty without clumps (the contacts
-    /// then read the state's masses).
-    pub(super) contact_mass: Vec<f64>,
+    /// What a contact on a clump member sees of its body (the effective mass along the
+    /// normal, the rolling inertia): rows refreshed whenever they move
+    /// ([`NativeDem::refresh_rigid_rows`]), bodies at every force evaluation; `None` without
+    /// clumps (the contacts then read the state's masses).
+    pub(super) rigid: Option<RigidContacts>,
 }
 
 impl NativeDem {
@@ -118,20 +118,24 @@ impl NativeDem {
             } else {
                 Some(clump::ClumpSet::new(&plan.clumps))
             },
-            contact_mass: Vec::new(),
+            rigid: None,
             state,
             cfg,
         };
-        dem.refresh_contact_mass();
+        dem.refresh_rigid_rows();
         dem.rebuild_neighbours();
         dem.compute_forces()?;
         Ok(dem)
     }
 
-    /// Refills [`NativeDem::contact_mass`] from the clumps (after the rows moved).
-    pub(super) fn refresh_contact_mass(&mut self) {
+    /// The clump of each row in [`NativeDem::rigid`] (at the start, after the rows moved).
+    pub(super) fn refresh_rigid_rows(&mut self) {
         if let Some(c) = &self.clumps {
-            c.contact_masses(&self.state.mass, &mut self.contact_mass);
+            let n = self.state.len();
+            match &mut self.rigid {
+                Some(r) => r.refresh_rows(c, n),
+                None => self.rigid = Some(RigidContacts::new(c, n)),
+            }
         }
     }
 
@@ -348,6 +352,9 @@ impl NativeDem {
         }
         *t = self.clock.record(Stage::Neighbours, *t);
 
+        if let (Some(r), Some(c)) = (&mut self.rigid, &self.clumps) {
+            r.refresh_bodies(c);
+        }
         let mut stats = self.pair_forces();
         *t = self.clock.record(Stage::Contacts, *t);
         if !self.cfg.walls.is_empty() {

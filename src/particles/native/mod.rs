@@ -16,7 +16,8 @@
 //! with their [`pass_stats`] and the contact laws' kernels ([`contact`]), the neighbour
 //! list ([`neighbour`]) with its builds ([`neighbour_build`]) over the [`cell_grid`] and the
 //! [`periodicity`], the wall candidates ([`walls`]), particle [`reorder`] and
-//! [`removal`], the [`checkpoint`], and the rigid [`clump`]s.
+//! [`removal`], the [`checkpoint`], and the rigid [`clump`]s with what their contacts see of
+//! them ([`rigid_contact`]: effective mass, rolling inertia).
 
 pub mod cell_grid;
 pub mod checkpoint;
@@ -32,6 +33,7 @@ pub mod pass_stats;
 pub mod periodicity;
 pub mod removal;
 pub mod reorder;
+pub mod rigid_contact;
 pub mod stage_clock;
 pub mod wall_forces;
 pub mod walls;

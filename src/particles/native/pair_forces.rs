@@ -7,6 +7,7 @@ use crate::particles::native::config::Config;
 use crate::particles::native::contact::{self, coefficients, elastic_energy};
 use crate::particles::native::dem::NativeDem;
 use crate::particles::native::pass_stats::PassStats;
+use crate::particles::native::rigid_contact::{direction, RigidContacts};
 use crate::scene::{ContactModel, RollingModel};
 use crate::vec3::{self, Vec3};
 use rayon::prelude::*;
@@ -32,11 +33,8 @@ impl NativeDem {
             v: &self.state.velocity,
             w: &self.state.angular_velocity,
             r: &self.state.radius,
-            m: if self.contact_mass.is_empty() {
-                &self.state.mass
-            } else {
-                &self.contact_mass
-            },
+            m: &self.state.mass,
+            rigid: self.rigid.as_ref(),
             inertia: &self.state.inertia,
             mat: &self.state.material,
             offsets: &self.list.offsets,
@@ -148,6 +146,8 @@ struct PairKernel<'a> {
     w: &'a [Vec3],
     r: &'a [f64],
     m: &'a [f64],
+    /// Clump members' effective masses and rolling inertias (scenes with clumps).
+    rigid: Option<&'a RigidContacts>,
     inertia: &'a [f64],
     mat: &'a [u16],
     offsets: &'a [u32],
@@ -213,7 +213,10 @@ impl PairKernel<'_> {
                 let vn = vec3::dot(vr, en);
                 let mj = self.m[j];
                 let r_eff = ri * rj / sum;
-                let m_eff = mi * mj / (mi + mj);
+                let m_eff = match self.rigid {
+                    None => mi * mj / (mi + mj),
+                    Some(rc) => rc.pair_mass(i, j, xi, self.x[j], en, mi, mj),
+                };
                 let pair_index = mati as usize * nmat + self.mat[j] as usize;
                 let p = &cfg.materials.pairs[pair_index];
                 let c = if hertz {
@@ -255,8 +258,21 @@ impl PairKernel<'_> {
                         }
                         RollingModel::Epsd => {
                             let wroll = vec3::sub(wrel, vec3::scale(en, vec3::dot(wrel, en)));
-                            let a = self.inertia[i] + mi * ri * ri;
-                            let b = self.inertia[j] + mj * rj * rj;
+                            let (a, b) = match self.rigid {
+                                None => (
+                                    self.inertia[i] + mi * ri * ri,
+                                    self.inertia[j] + mj * rj * rj,
+                                ),
+                                Some(rc) => {
+                                    // About the axis it rolls about, through the contact.
+                                    let t = direction(wroll);
+                                    let c = vec3::sub(xi, vec3::scale(en, ri));
+                                    (
+                                        rc.rolling_inertia(i, c, t, self.inertia[i], mi, ri),
+                                        rc.rolling_inertia(j, c, t, self.inertia[j], mj, rj),
+                                    )
+                                }
+                            };
                             contact::rolling_epsd(
                                 &mut roll[e - base],
                                 en,

@@ -112,8 +112,8 @@ impl NativeDem {
         }
         self.inv_mass = retain(&self.inv_mass, gone);
         self.inv_inertia = retain(&self.inv_inertia, gone);
-        if !self.contact_mass.is_empty() {
-            self.contact_mass = retain(&self.contact_mass, gone);
+        if let Some(r) = &mut self.rigid {
+            r.retain_rows(gone);
         }
         self.wall_list.remap(&new_index);
         if let Some(f) = &mut self.fluid {

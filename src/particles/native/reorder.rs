@@ -67,7 +67,7 @@ impl NativeDem {
         }
         self.inv_mass = permute(&self.inv_mass, &order);
         self.inv_inertia = permute(&self.inv_inertia, &order);
-        self.refresh_contact_mass();
+        self.refresh_rigid_rows();
         // The fluid load of the current coupling interval is per row too: it must follow
         // its particles (else a bed particle gets a large body's drag and pressure force).
         if let Some(f) = &mut self.fluid {

@@ -5,6 +5,7 @@
 use crate::particles::native::contact::{self, coefficients, elastic_energy};
 use crate::particles::native::dem::NativeDem;
 use crate::particles::native::pass_stats::PassStats;
+use crate::particles::native::rigid_contact::direction;
 use crate::particles::native::walls;
 use crate::scene::{ContactModel, RollingModel};
 use crate::vec3;
@@ -30,9 +31,10 @@ impl NativeDem {
                 }
                 continue;
             };
-            let mi = match self.contact_mass.get(i) {
-                Some(m) => *m,
-                None => self.state.mass[i],
+            let mi = match &self.rigid {
+                // The wall's mass is infinite: m* is the member's effective mass.
+                Some(rc) if rc.is_member(i) => 1.0 / rc.inverse_mass(i, xi, en, self.state.mass[i]),
+                _ => self.state.mass[i],
             };
             let p = cfg.materials.pair(self.state.material[i], wall.material);
             let c = coefficients(hertz, p, overlap, ri, mi, &cfg.contact);
@@ -71,7 +73,14 @@ impl NativeDem {
                     }
                     RollingModel::Epsd => {
                         let wroll = vec3::sub(wrel, vec3::scale(en, vec3::dot(wrel, en)));
-                        let ir = self.state.inertia[i] + mi * ri * ri;
+                        let (own, m) = (self.state.inertia[i], self.state.mass[i]);
+                        let ir = match &self.rigid {
+                            None => own + m * ri * ri,
+                            Some(rc) => {
+                                let c = vec3::sub(xi, vec3::scale(en, ri));
+                                rc.rolling_inertia(i, c, direction(wroll), own, m, ri)
+                            }
+                        };
                         contact::rolling_epsd(
                             &mut wl.roll[e],
                             en,
