@@ -131,7 +131,8 @@ impl RigidContacts {
 
     /// The rolling inertia of row `i` about the unit axis `t` through the contact point
     /// `c`: 1 / (t . I_c^-1 t) of its body (I_c its inertia tensor about `c`) for a clump
-    /// member, else the sphere's `own + mass r^2` (Ai et al. 2011), `r` its radius.
+    /// member, else the sphere's `own + mass r^2` (Ai et al. 2011), `r` its radius (also
+    /// when `t` is zero: the body does not roll and the damping multiplies zero).
     #[inline(always)]
     pub fn rolling_inertia(&self, i: usize, c: Vec3, t: Vec3, own: f64, mass: f64, r: f64) -> f64 {
         match self.body.get(i) {
@@ -141,9 +142,10 @@ impl RigidContacts {
                 let about_c = self.inertia[b]
                     + (Matrix3::identity() * d.dot(&d) - d * d.transpose()) * self.mass[b];
                 let t = Vector3::from(t);
-                match about_c.try_inverse() {
-                    Some(inv) => 1.0 / t.dot(&(inv * t)),
-                    None => own + mass * r * r,
+                // No rolling (t = 0): the damping multiplies zero; any finite value will do.
+                match about_c.try_inverse().map(|inv| t.dot(&(inv * t))) {
+                    Some(q) if q > 0.0 => 1.0 / q,
+                    _ => own + mass * r * r,
                 }
             }
             _ => own + mass * r * r,

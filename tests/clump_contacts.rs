@@ -1,7 +1,10 @@
-//! Off-centre impacts of rigid clumps on a wall: the normal velocity of the contact point
-//! restitutes with the material's restitution when the contact is damped with the body's
-//! effective mass at that point, 1/m_eff = 1/M + (r x n) . I^-1 (r x n) (Brach 1991;
-//! Stronge 2000), not only for a contact through the centre of mass.
+//! What the contacts of a rigid clump see of its body. Off-centre impacts on a wall: the
+//! normal velocity of the contact point restitutes with the material's restitution when the
+//! contact is damped with the body's effective mass at that point,
+//! 1/m_eff = 1/M + (r x n) . I^-1 (r x n) (Brach 1991; Stronge 2000), not only for a contact
+//! through the centre of mass. Rolling resistance (EPSD): a clump of one sphere slides, rolls
+//! and slows down as the free sphere does (its body's inertia about the contact point is the
+//! sphere's I + m r^2 of Ai et al. 2011).
 
 use fluidize::particles::native::NativeDem;
 use fluidize::particles::ParticleSide;
@@ -68,7 +71,7 @@ fn tilted_triplet() -> String {
 
 fn load(text: &str, overrides: &[&str]) -> Plan {
     let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
-    let sc = scene::from_str(text, Path::new("clump_impacts.toml"), &o)
+    let sc = scene::from_str(text, Path::new("clump_contacts.toml"), &o)
         .unwrap_or_else(|e| panic!("{e}"));
     Plan::new(&sc).unwrap_or_else(|e| panic!("{e}"))
 }
@@ -181,4 +184,81 @@ fn tilted_clumps_restitute_like_an_upright_dimer_with_hertz() {
             "tilted {name} {tilted}, upright {upright}"
         );
     }
+}
+
+/// A 10 mm steel sphere launched at 0.3 m/s along a floor, friction 0.3, EPSD rolling
+/// resistance 0.05 with a damping ratio 0.3 (the damping, C_r = 0.3 * 2 sqrt(I_r k_r), is where
+/// the rolling inertia enters): it slides, rolls from 2 v / (7 mu g) = 29 ms on, and the
+/// rolling resistance slows it down.
+const ROLLING_SPHERE: &str = r#"
+[scene]
+name = "rolling_sphere"
+duration = 0.08
+[domain]
+min = [-0.1, -0.05, 0.0]
+max = [0.1, 0.05, 0.05]
+[materials.steel]
+density = 7800.0
+youngs_modulus = 2e8
+poisson_ratio = 0.3
+restitution = 0.5
+friction = 0.3
+rolling_friction = 0.05
+[contact]
+rolling = "epsd"
+rolling_damping = 0.3
+[dem]
+time_step = 2e-6
+"#;
+
+/// The free sphere and a clump of that one sphere from the same place: the same velocity and
+/// spin along the way. The clump's contact sees its body's effective mass (r = 0: the sphere's
+/// mass, through a different sum) and its rolling inertia about the contact point (I_c by the
+/// parallel-axis tensor and its inverse: 7/5 m r^2), so the two differ by round-off, which the
+/// contact's stick-slip does not amplify: 1e-9 of the launch speed (seen: 6.5e-15 m/s; with
+/// the clump's rolling inertia scaled by 0.3 the two part by 3.6e-3 m/s).
+#[test]
+fn one_sphere_clump_rolls_like_the_sphere() {
+    let free = format!(
+        "{ROLLING_SPHERE}[[particles]]\nmaterial = \"steel\"\ncount = 1\ndiameter = 0.01\nplacement = \"lattice\"\nregion = {{ min = [-0.08, -0.0051, 0.0], max = [-0.0699, 0.0051, 0.0101] }}\nvelocity = [0.3, 0.0, 0.0]\n"
+    );
+    let plan = load(&free, &[]);
+    let p = plan.initial.position[0];
+    let r = plan.initial.radius[0];
+    let clump = format!(
+        "{ROLLING_SPHERE}[[clumps]]\nname = \"one\"\nmaterial = \"steel\"\nmembers = [{{ offset = [0.0, 0.0, 0.0], diameter = 0.01 }}]\nvelocity = [0.3, 0.0, 0.0]\nregion = {{ min = [{:e}, {:e}, {:e}], max = [{:e}, {:e}, {:e}] }}\n",
+        p[0] - r,
+        p[1] - r,
+        p[2] - r,
+        p[0] + r,
+        p[1] + r,
+        p[2] + r
+    );
+    let plan_c = load(&clump, &[]);
+    assert!(vec3::norm(vec3::sub(plan_c.initial.position[0], p)) < 1e-15);
+    let mut a = NativeDem::new(&plan).unwrap();
+    let mut b = NativeDem::new(&plan_c).unwrap();
+    let mut worst: f64 = 0.0;
+    for _ in 0..80 {
+        a.advance(plan.dem.steps / 80).unwrap();
+        b.advance(plan.dem.steps / 80).unwrap();
+        let (sa, sb) = (a.state(), b.state());
+        let dv = vec3::norm(vec3::sub(sa.velocity[0], sb.velocity[0]));
+        let dw = vec3::norm(vec3::sub(sa.angular_velocity[0], sb.angular_velocity[0])) * r;
+        worst = worst.max(dv).max(dw);
+    }
+    let v = a.state().velocity[0][0];
+    let w = a.state().angular_velocity[0][1] * r;
+    eprintln!(
+        "end: v {v:.5} m/s, w r {w:.5} m/s; largest difference clump - sphere {worst:.2e} m/s"
+    );
+    assert!(
+        (v - w).abs() < 1e-3 * v,
+        "not rolling at the end: v {v}, w r {w}"
+    );
+    assert!(
+        v < 0.3 * 5.0 / 7.0 * 0.999,
+        "the rolling resistance did not slow it: {v}"
+    );
+    assert!(worst < 1e-9 * 0.3, "clump and sphere differ by {worst} m/s");
 }
