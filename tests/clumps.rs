@@ -369,12 +369,13 @@ fn check_lists_the_clumps() {
 /// - a fluidized bed's weight is carried by the fluid: the pressure drop averaged over the
 ///   second half equals the buoyant weight N (rho_p - rho) g V_p over the flow area
 ///   (`buoyant_weight_per_area`). The slugging bed's pressure drop swings by about half its
-///   mean (std ~300 Pa); the ~100 samples of timeseries.csv in the window are close to
+///   mean (std ~220-300 Pa); the ~100 samples of timeseries.csv in the window are close to
 ///   independent (lag-one autocorrelation -0.04), so the test asks for agreement within
-///   three standard errors of their mean (measured: 0.3), and that the standard error is
+///   three standard errors of their mean (measured: 1.9, 547.7 Pa against 588.9 Pa with a
+///   standard error of 21.9 Pa), and that the standard error is
 ///   below 10 % of the weight (so that a bed the fluid does not carry, 25 % short before the
 ///   pipe's cut cells were closed to the flow, fails);
-/// - the bed expands: its mean height is at least 1.2 times the settled one (measured 1.50)
+/// - the bed expands: its mean height is at least 1.2 times the settled one (measured 1.46)
 ///   and it moves (height spread > 0, at least one plug);
 /// - the momentum balance of the bed closes (below).
 #[test]
@@ -442,7 +443,7 @@ fn triplet_bed_in_the_pipe_fluidizes() {
     // area) + walls (floor and pipe, `wall_support_per_area`) = buoyant weight. What is
     // left is the bed's momentum change over the window and the sampling of the wall force
     // (one DEM step per CFD step), each under 1 Pa: over 8 seeds the balance is
-    // -0.7 +- 0.8 Pa of 589 Pa (-0.6 Pa here), so 1 % of the weight allows 7 of its
+    // -1.0 +- 1.0 Pa of 589 Pa (+0.6 Pa here), so 1 % of the weight allows 6 of its
     // standard deviations. It fails without the transposed smoothing of the pressure
     // gradient the particles see (-19 Pa, -3.3 %: the fluid's -eps grad p and the
     // particles' -V grad p then disagree about where the smoothed solid is).
