@@ -3,8 +3,8 @@
 //!
 //! - terminal settling of one sphere against Schiller & Naumann's force balance (two-way and
 //!   one-way coupling), `cases/settling_sphere.toml`;
-//! - the pressure drop of a fixed bed against Ergun (1952) at 0.002, 0.01, 0.02 m/s, with
-//!   its surface on a face and inside a cell, `cases/ergun.toml`;
+//! - the pressure drop of a fixed bed against Ergun (1952) at 0.002, 0.01, 0.02 m/s, its
+//!   surface on a face, `cases/ergun.toml`;
 //! - a bubbling bed's pressure drop against its buoyant weight per area,
 //!   `cases/fluidized_bed.toml`;
 //! - laminar plane channel flow against Poiseuille, `cases/channel.toml` (fluid only);
@@ -241,27 +241,6 @@ fn ergun_pressure_drop_exact_when_the_bed_surface_lies_on_a_face() {
             assert!(e.abs() < 0.002, "U = {u}, {nz} cells: {:+.3} %", 100.0 * e);
         }
     }
-}
-
-#[test]
-fn ergun_pressure_drop_with_the_bed_surface_inside_a_cell() {
-    // Six z-cells of 5 mm over the 16 mm bed: the top cell holds 1 mm of bed under 4 mm of
-    // fluid (the lattice's layers are 1 mm, so the cells below hold whole layers). With the
-    // cell's own void fraction (0.895) its particles see a loose suspension's drag and the
-    // pressure drop is 6 % low (measured -6.2 %); the resolved surface gives them the layer's
-    // packing, and the fluid that drag over the layer's height: Ergun's again, to the same
-    // 0.2 % as the aligned grid. The "cell" bound (-4 %) is the error of one cell of a
-    // sixteenth of the bed at a fifth of its drag or less, so it shows the surface is the
-    // cause.
-    let divided = "coupling.void_fraction=\"divided\"";
-    let cell = ergun_error(0.01, 6, &[divided, "coupling.bed_surface=\"cell\""]);
-    let resolved = ergun_error(0.01, 6, &[divided, "coupling.bed_surface=\"resolved\""]);
-    assert!(cell < -0.04, "cell: {:+.2} %", 100.0 * cell);
-    assert!(
-        resolved.abs() < 0.002,
-        "resolved: {:+.3} %",
-        100.0 * resolved
-    );
 }
 
 // ---------------------------------------------------------------------------------------

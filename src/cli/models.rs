@@ -1,7 +1,6 @@
 //! `fluidize models`: the valid names of every model and keyword family a scene chooses
 //! by name, and of the metrics, each read from its family's own name table.
 
-use crate::coupling::void_fraction::surface::BedSurface;
 use crate::coupling::{DragLaw, ExchangeMode, InterpolationMethod, VoidFractionModel};
 use crate::scene::bodies::BodyModel;
 use crate::scene::clump::ClumpOrientation;
@@ -28,7 +27,6 @@ fn families() -> Vec<(&'static str, Vec<&'static str>)> {
         ("coupling.drag", DragLaw::names()),
         ("coupling.void_fraction", VoidFractionModel::names()),
         ("coupling.interpolation", InterpolationMethod::names()),
-        ("coupling.bed_surface", BedSurface::names()),
         ("coupling.exchange", ExchangeMode::names()),
         ("coupling.forces", FluidForceName::names()),
         ("study.reference_formula", ReferenceFormula::names()),

@@ -7,9 +7,7 @@ use crate::particles::InitialParticles;
 use crate::plan::dem::bed_radii;
 use crate::plan::effects::Effect;
 use crate::plan::limits::Limit;
-use crate::scene::fluid::{
-    BedSurface, DragLaw, ExchangeMode, InterpolationMethod, VoidFractionModel,
-};
+use crate::scene::fluid::{DragLaw, ExchangeMode, InterpolationMethod, VoidFractionModel};
 use crate::scene::names::FluidForceName;
 use crate::scene::{AutoOr, Scene};
 
@@ -21,7 +19,6 @@ pub struct CouplingPlan {
     pub smoothing_length: f64,
     pub min_void_fraction: f64,
     pub interpolation: InterpolationMethod,
-    pub bed_surface: BedSurface,
     pub forces: Vec<FluidForceName>,
     pub exchange: ExchangeMode,
     pub two_way: bool,
@@ -127,7 +124,6 @@ pub fn coupling_plan(
             smoothing_length: c.smoothing_length,
             min_void_fraction: c.min_void_fraction,
             interpolation: c.interpolation,
-            bed_surface: c.bed_surface,
             forces: c.forces.clone(),
             exchange: c.exchange,
             two_way: c.two_way,

@@ -7,7 +7,6 @@ use super::{AutoOr, Vec3};
 pub use crate::coupling::drag::DragLaw;
 pub use crate::coupling::exchange::ExchangeMode;
 pub use crate::coupling::interpolate::InterpolationMethod;
-pub use crate::coupling::void_fraction::surface::BedSurface;
 pub use crate::coupling::void_fraction::VoidFractionModel;
 use serde::{Deserialize, Serialize};
 
@@ -203,10 +202,6 @@ pub struct CouplingSpec {
     /// Fluid velocity at the particle: `cell` (default) or `trilinear`.
     #[serde(default)]
     pub interpolation: InterpolationMethod,
-    /// The void fraction the particles of a bed's surface cell see: `cell` (default: the
-    /// cell's own) or `resolved` (the cell's solid resolved along gravity; model A).
-    #[serde(default)]
-    pub bed_surface: BedSurface,
     /// Fluid forces besides drag. Default `["pressure_gradient"]` (which carries buoyancy,
     /// since the fluid's pressure includes its hydrostatic part).
     #[serde(default = "default_forces")]
@@ -244,7 +239,6 @@ impl Default for CouplingSpec {
             smoothing_length: 0.0,
             min_void_fraction: default_min_void_fraction(),
             interpolation: InterpolationMethod::default(),
-            bed_surface: BedSurface::default(),
             forces: default_forces(),
             exchange: ExchangeMode::default(),
             two_way: true,

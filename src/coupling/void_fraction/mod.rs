@@ -16,15 +16,13 @@
 //!
 //! Rooms: [`model`] (the models by name and with their parameters), [`spread`] (the kernels),
 //! [`clamp`] (void fraction from solid volume, closed cells), [`smoothing`] (diffusion),
-//! [`mesh`] (the centre model on an unstructured mesh's cells), [`surface`] (the void fraction
-//! the particles of a bed's surface cell see).
+//! [`mesh`] (the centre model on an unstructured mesh's cells).
 
 pub mod clamp;
 pub mod mesh;
 pub mod model;
 pub mod smoothing;
 pub mod spread;
-pub mod surface;
 
 pub use clamp::{
     move_out_of_closed_cells, void_fraction_from_solid, void_fraction_from_solid_into,

@@ -38,7 +38,6 @@ use crate::coupling::exchange::{
 use crate::coupling::forces;
 use crate::coupling::interpolate::{gather, interpolate_all, InterpolationMethod};
 use crate::coupling::virtual_mass::{implicit_virtual_mass_force, VirtualMassInput};
-use crate::coupling::void_fraction::surface::{BedSurface, SolidColumns};
 use crate::coupling::void_fraction::SolidVolume;
 use crate::engine::body_coupling::{BodyCoupler, BodyFluid, BodyOutputs};
 use crate::fluid::{FluidCells, FluidError, FluidExchange, FluidSide, FluidStepReport};
@@ -113,27 +112,6 @@ pub struct Coupler {
     first: bool,
     /// The large bodies' part of the step (scenes with `[[bodies]]` only).
     bodies: Option<BodyCoupler>,
-    /// `coupling.bed_surface = "resolved"` on the box grid: gravity's axis and up's sign,
-    /// and its buffers (none otherwise).
-    surface: Option<SurfaceBuffers>,
-}
-
-/// What the resolved bed surface keeps ([`crate::coupling::void_fraction::surface`]).
-#[derive(Debug, Default)]
-struct SurfaceBuffers {
-    /// Per cell: the solid by column along gravity, and the void fraction the cell's
-    /// particles see.
-    columns: SolidColumns,
-    eps_seen: Vec<f64>,
-    /// Per particle: that void fraction gathered; alpha = eps_cell / eps_seen (the factor
-    /// from the cell's interstitial velocity to the one the particle sees); and
-    /// (1 - eps_seen) / (1 - eps_cell), the cell's height over the height its solid fills.
-    eps_p: Vec<f64>,
-    alpha: Vec<f64>,
-    pressure_factor: Vec<f64>,
-    /// The exchange's drag coefficients alpha K_p and velocities v / alpha (implicit).
-    k_exchange: Vec<f64>,
-    v_exchange: Vec<Vec3>,
 }
 
 /// The forces a scene lists, decided once from the plan (no name is matched per particle).
@@ -187,15 +165,6 @@ impl Coupler {
     ) -> Coupler {
         let needs = ForceSet::of(&plan.forces);
         let n = cells.len();
-        let surface = match (plan.bed_surface, cells) {
-            (BedSurface::Resolved, FluidCells::Grid(_)) => {
-                SolidColumns::along(gravity).map(|columns| SurfaceBuffers {
-                    columns,
-                    ..SurfaceBuffers::default()
-                })
-            }
-            _ => None,
-        };
         Coupler {
             plan,
             density,
@@ -233,7 +202,6 @@ impl Coupler {
             seconds: [0.0; 5],
             first: true,
             bodies: None,
-            surface,
         }
     }
 
@@ -307,7 +275,6 @@ impl Coupler {
             ),
         }
         gather(&self.eps, &self.solid.particle_cells, &mut self.eps_p);
-        self.resolve_surface(s);
         // The pressure gradient the solids feel: with smoothing, the transposed smoothing of
         // the fluid's, so that the particles' pressure-gradient forces add up to what the
         // fluid's -eps grad p leaves to its (smoothed) solid volume; else the fluid's own.
@@ -327,13 +294,6 @@ impl Coupler {
         if self.needs.pressure_gradient {
             self.gradp_p.resize(n, [0.0; 3]);
             gather(gradp, &self.solid.particle_cells, &mut self.gradp_p);
-            if let Some(sf) = &self.surface {
-                // A resolved surface cell's pressure drop happens over the height its solid
-                // fills: there the gradient is the cell's over that height.
-                for (g, &f) in self.gradp_p.iter_mut().zip(&sf.pressure_factor) {
-                    *g = vec3::scale(*g, f);
-                }
-            }
         }
         if self.needs.viscous || self.needs.lift || self.needs.virtual_mass {
             self.derive_fields(
@@ -408,15 +368,6 @@ impl Coupler {
             Some(b) => &b.exchange_cells,
             None => &self.solid.particle_cells,
         };
-        // With the resolved surface the fluid gets alpha times the drag (spread.rs).
-        let (k_exchange, v_exchange): (&[f64], &[Vec3]) = match &mut self.surface {
-            Some(sf) => sf.exchange(
-                &self.k_p,
-                &s.velocity,
-                self.plan.exchange == ExchangeMode::Implicit,
-            ),
-            None => (&self.k_p, &s.velocity),
-        };
         let volumes = match fluid.cells() {
             FluidCells::Grid(g) => CellVolumes::of_grid(g),
             FluidCells::Mesh(_) => CellVolumes::PerCell(&self.mesh_volumes),
@@ -425,8 +376,8 @@ impl Coupler {
             &volumes,
             self.plan.exchange,
             &ParticleExchange {
-                drag_coefficient: k_exchange,
-                velocity: v_exchange,
+                drag_coefficient: &self.k_p,
+                velocity: &s.velocity,
                 fluid_velocity: &self.uf,
                 other_forces: &self.exchange_other,
                 cells: exchange_cells,

@@ -3,17 +3,15 @@
 //! optional smoothing), or whole into each particle's located cell on a mesh; with the
 //! volume balance and the losses kept.
 
-use crate::coupling::interpolate::gather;
 use crate::coupling::void_fraction::mesh::centre_void_fraction_on_cells;
 use crate::coupling::void_fraction::{
     move_out_of_closed_cells, smooth_diffusion, spread_solid_volume_into,
     void_fraction_in_open_cells_into,
 };
-use crate::engine::coupler::{Coupler, SurfaceBuffers};
+use crate::engine::coupler::Coupler;
 use crate::fluid::{FluidCells, FluidSide};
 use crate::grid::{CellIndex, Grid};
 use crate::particles::ParticleState;
-use crate::vec3::{self, Vec3};
 
 impl Coupler {
     /// The void fraction of the particles now (also the first call's "old" one). On a mesh,
@@ -138,78 +136,5 @@ impl Coupler {
                 .worst_clamp_fraction
                 .max(clamp.volume_lost / total);
         }
-        if let Some(sf) = &mut self.surface {
-            let radii: &[f64] = match &self.bodies {
-                Some(b) => &b.radii,
-                None => &s.radius,
-            };
-            sf.columns.fill(grid, &s.position, radii);
-            sf.columns.void_fraction_seen(
-                grid,
-                &self.eps,
-                self.plan.min_void_fraction,
-                &mut sf.eps_seen,
-            );
-        }
-    }
-
-    /// With the resolved bed surface: each particle's void fraction the one its cells' solid
-    /// gives below the surface, and its fluid velocity the interstitial one there,
-    /// alpha u with alpha = eps_cell / eps_seen (the fluid's superficial velocity kept).
-    /// Large bodies keep theirs (their own models set their drag).
-    pub(super) fn resolve_surface(&mut self, s: &ParticleState) {
-        let Some(sf) = &mut self.surface else {
-            return;
-        };
-        let n = s.len();
-        sf.eps_p.resize(n, 1.0);
-        gather(&sf.eps_seen, &self.solid.particle_cells, &mut sf.eps_p);
-        sf.alpha.clear();
-        sf.alpha.resize(n, 1.0);
-        sf.pressure_factor.clear();
-        sf.pressure_factor.resize(n, 1.0);
-        let body_rows = self.bodies.as_ref().map(|b| &b.radii);
-        for i in 0..n {
-            if body_rows.is_some_and(|r| r[i] == 0.0 && s.radius[i] > 0.0) {
-                continue;
-            }
-            let seen = sf.eps_p[i];
-            if seen > 0.0 && seen < self.eps_p[i] {
-                let a = self.eps_p[i] / seen;
-                sf.alpha[i] = a;
-                sf.pressure_factor[i] = (1.0 - seen) / (1.0 - self.eps_p[i]);
-                self.eps_p[i] = seen;
-                self.uf[i] = vec3::scale(self.uf[i], a);
-            }
-        }
-    }
-}
-
-impl SurfaceBuffers {
-    /// What the exchange hands the fluid with the resolved surface: alpha times the drag
-    /// the particle got. Implicit: alpha^2 K_p with the velocity v / alpha, minus
-    /// alpha K_p (alpha u_cell - v); explicit: alpha K_p with v and the velocity seen,
-    /// alpha u_cell. The fluid's -eps_cell grad p balances it with the pressure drop the
-    /// drag makes over the filled height (eps_seen grad p_seen there); the particles'
-    /// pressure-gradient force over that height (`pressure_factor`) takes the rest, so
-    /// fluid and particles together still get the cell's pressure force.
-    pub(super) fn exchange(
-        &mut self,
-        k_p: &[f64],
-        velocity: &[Vec3],
-        implicit: bool,
-    ) -> (&[f64], &[Vec3]) {
-        self.k_exchange.clear();
-        self.v_exchange.clear();
-        for ((&a, &k), &v) in self.alpha.iter().zip(k_p).zip(velocity) {
-            if implicit {
-                self.k_exchange.push(a * a * k);
-                self.v_exchange.push(vec3::scale(v, 1.0 / a));
-            } else {
-                self.k_exchange.push(a * k);
-                self.v_exchange.push(v);
-            }
-        }
-        (&self.k_exchange, &self.v_exchange)
     }
 }

@@ -4,8 +4,7 @@
 //! that need no structured grid.
 
 use crate::scene::fluid::{
-    BedSurface, BoundarySpec, FormulationName, InterpolationMethod, SolidRegion, TimeFunctionSpec,
-    VoidFractionModel,
+    BoundarySpec, InterpolationMethod, SolidRegion, TimeFunctionSpec, VoidFractionModel,
 };
 use crate::scene::names::FluidForceName;
 use crate::scene::validate::checker::{number, quoted, Check, Checker, Rule, AXES};
@@ -305,17 +304,6 @@ pub fn coupling_section(c: &Checker, scene: &Scene) -> Check {
             "coupling.forces",
             "[\"pressure_gradient\", \"buoyancy\"]".into(),
             "the fluid pressure includes its hydrostatic part, so pressure_gradient already carries buoyancy: list one of them",
-        ));
-    }
-    let formulation_b = scene
-        .fluid
-        .as_ref()
-        .is_some_and(|f| f.formulation == FormulationName::B);
-    if k.bed_surface == BedSurface::Resolved && formulation_b {
-        return Err(c.fail(
-            "coupling.bed_surface",
-            quoted(k.bed_surface.name()),
-            "the resolved bed surface splits the pressure force between fluid and particles as model A does: use fluid.formulation = \"A\" with it, or bed_surface = \"cell\"",
         ));
     }
     if let AutoOr::Value(v) = k.interval {
