@@ -60,6 +60,12 @@ impl BodyExchange {
             BodyExchange::Penalization { .. } => 0.0,
         }
     }
+
+    /// Whether the body's inside is fluid that the coupling forces to move with it
+    /// (penalization), rather than real fluid of the model (fictitious particles) or none.
+    pub fn inside_is_fluid(self) -> bool {
+        matches!(self, BodyExchange::Penalization { .. })
+    }
 }
 
 /// The volume of the sphere (centre `x`, radius `r`) in each cell of `grid` it covers, into

@@ -22,6 +22,7 @@
 //! Nothing here knows a concrete fluid or particle side, reads configuration or keeps state
 //! between calls; the `_into` variants reuse the caller's buffers.
 
+pub mod body_motion;
 pub mod drag;
 pub mod exchange;
 pub mod fields;
@@ -29,6 +30,7 @@ pub mod forces;
 pub mod interpolate;
 pub mod large_body;
 pub mod particle_cells;
+pub mod penalized_surface;
 pub mod reference;
 pub mod virtual_mass;
 pub mod void_fraction;

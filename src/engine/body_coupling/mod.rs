@@ -14,8 +14,15 @@
 //! whole volume of the first two. The virtual-mass, lift and viscous forces are not applied
 //! to bodies. The fluid receives the body's linear and angular momentum exactly (with
 //! implicit exchange: the body's turning surface, w x r_c, as an explicit source per cell).
+//!
+//! After the fluid step ([`motion`]) the body's force for the coming interval is taken from
+//! the fluid's response to the step ([`crate::coupling::body_motion`]: the impulse the fluid
+//! received and, for a penalized body, the change of the fluid's momentum inside it), with a
+//! virtual mass that keeps the step stable; the history that needs (each body's velocity at
+//! the previous step, the fluid's momentum inside it before this one) is kept here.
 
 use crate::bodies::BodyPlan;
+use crate::coupling::body_motion::inside_momentum;
 use crate::coupling::drag::{drag_coefficient, DragInput, DragLaw};
 use crate::coupling::exchange::ExchangeFields;
 use crate::coupling::forces;
@@ -24,9 +31,12 @@ use crate::coupling::large_body::{
     penalization_coefficient, sphere_cell_volumes, BodyExchange, BodyForceInput,
 };
 use crate::coupling::particle_cells::ParticleCells;
+use crate::coupling::penalized_surface::{
+    add_surface_cells, has_inside_centre, surface_coefficient,
+};
 use crate::coupling::void_fraction::{spread_solid_volume, SolidVolume, Spreading};
 use crate::grid::{CellIndex, Grid};
-use crate::particles::{FluidLoad, ParticleState};
+use crate::particles::ParticleState;
 use crate::scene::bodies::BodyModel;
 use crate::vec3::{self, Vec3};
 
@@ -62,6 +72,9 @@ pub struct BodyCoupler {
     cells: Vec<Vec<(CellIndex, f64)>>,
     /// Per body, K_c per cell of `cells`, kg/s.
     k: Vec<Vec<f64>>,
+    /// Per penalized body, whether its cells carry the surface closure
+    /// ([`crate::coupling::penalized_surface`]; else the volume penalization).
+    surface: Vec<bool>,
     /// The real particles' solid volume and sum of V_p / d_p per cell.
     real_solid: Vec<f64>,
     real_volume_over_d: Vec<f64>,
@@ -69,9 +82,17 @@ pub struct BodyCoupler {
     pub exchange_cells: ParticleCells,
     /// Fluid torque per row (zero for bed particles), N m.
     pub torque: Vec<Vec3>,
-    /// The fluid's force on each body (in `[[bodies]]` order) at the fluid of the last
-    /// `forces` call: drag sum_c K_c (u_c - U) plus the other fluid forces, N.
+    /// The fluid's force on each body (in `[[bodies]]` order): at the fluid of the last
+    /// `forces` call, drag sum_c K_c (u_c - U) plus the other fluid forces; with two-way
+    /// coupling, after the fluid step, the force of [`crate::coupling::body_motion`] plus the
+    /// other fluid forces, N.
     pub fluid_force: Vec<Vec3>,
+    /// Per body, the fluid's momentum over the density in its volume at the last `forces`
+    /// call, before the fluid step (penalized bodies; zero for the others).
+    inside_before: Vec<(Vec3, Vec3)>,
+    /// Per body, its velocity and angular velocity at the previous step after the fluid,
+    /// and that step's length (None before the first, or once the body was gone).
+    previous: Vec<Option<motion::Previous>>,
 }
 
 impl BodyCoupler {
@@ -95,11 +116,14 @@ impl BodyCoupler {
             radii: Vec::new(),
             cells: vec![Vec::new(); n],
             k: vec![Vec::new(); n],
+            surface: vec![false; n],
             real_solid: Vec::new(),
             real_volume_over_d: Vec::new(),
             exchange_cells: ParticleCells::default(),
             torque: Vec::new(),
             fluid_force: vec![[0.0; 3]; n],
+            inside_before: vec![([0.0; 3], [0.0; 3]); n],
+            previous: vec![None; n],
         }
     }
 
@@ -168,6 +192,13 @@ impl BodyCoupler {
                     }
                     outside += share * one.report.volume_outside;
                 }
+                BodyExchange::Penalization { .. } => {
+                    outside += share * sphere_cell_volumes(grid, x, r, cells);
+                    self.surface[b] = has_inside_centre(grid, cells, x, r);
+                    if self.surface[b] {
+                        add_surface_cells(grid, x, r, cells);
+                    }
+                }
                 _ => outside += share * sphere_cell_volumes(grid, x, r, cells),
             }
             if share > 0.0 {
@@ -225,6 +256,20 @@ impl BodyCoupler {
                         ));
                     }
                 }
+                BodyExchange::Penalization { eta } if self.surface[b] => {
+                    for (c, _) in cells {
+                        let (x, r) = (s.position[i], s.radius[i]);
+                        k.push(surface_coefficient(
+                            grid,
+                            *c,
+                            x,
+                            r,
+                            f.density,
+                            f.viscosity,
+                            eta,
+                        ));
+                    }
+                }
                 BodyExchange::Penalization { eta } => {
                     for (_, v) in cells {
                         k.push(penalization_coefficient(f.density, eta, *v));
@@ -256,6 +301,11 @@ impl BodyCoupler {
                     }
                 }
             }
+            self.inside_before[b] = if model.inside_is_fluid() {
+                inside_momentum(grid, cells, f.velocity, s.position[i])
+            } else {
+                ([0.0; 3], [0.0; 3])
+            };
             let load = body_load(
                 grid,
                 cells,
@@ -288,119 +338,6 @@ impl BodyCoupler {
             out.exchange_other[i] = [0.0; 3];
         }
         self.exchange_rows(s, base);
-    }
-
-    /// After the fluid step (two-way coupling): the body's fluid force for the coming
-    /// interval, from the impulse the fluid has just taken from it, J = dt sum_c K_c (U - u_c')
-    /// (u_c' the fluid's new velocities), with the mass M = sum_c rho eps_c V_c of the fluid
-    /// the model keeps inside the body treated implicitly: body and inside fluid end the
-    /// step at the common velocity U' = (m U + G dt + M u' - J) / (m + M), G = m g + the
-    /// other fluid forces, u' the inside fluid's mean velocity. The force that gives the body
-    /// U' is F = [m (M (u' - U) / dt - J / dt) - M G] / (m + M). For M << m (a body in a gas)
-    /// F = sum_c K_c (u_c' - U), minus what the fluid received; for penalization (K -> inf,
-    /// M = rho V) it keeps the partitioned step stable whatever rho_s / rho (an explicit
-    /// F = -J / dt amplifies errors by -M / m a step and diverges for M >= m). The torque is
-    /// sum_c r_c x K_c (u_c' - U - w x r_c); the implicit coefficient is set to zero.
-    #[allow(clippy::too_many_arguments)]
-    pub fn after_fluid(
-        &self,
-        grid: &Grid,
-        velocity: &[Vec3],
-        void_fraction: &[f64],
-        density: f64,
-        gravity: Vec3,
-        dt: f64,
-        s: &ParticleState,
-        load: &mut FluidLoad,
-    ) {
-        for (b, &i) in self.rows.iter().enumerate() {
-            if i == usize::MAX {
-                continue;
-            }
-            let l = body_load(
-                grid,
-                &self.cells[b],
-                &self.k[b],
-                velocity,
-                s.position[i],
-                s.velocity[i],
-                s.angular_velocity[i],
-            );
-            let u = s.velocity[i];
-            let m = s.mass[i];
-            // Minus the fluid's received force: sum_c K_c (u_c' - U).
-            let drag = vec3::scale(vec3::sub(l.fluid_velocity, u), l.drag_coefficient);
-            // The fluid the step forced along: each cell's fluid mass times the fraction
-            // a / (1 + a), a = dt K_c / (rho eps V_cell), that the implicit drag moved to
-            // U (a whole cell even when the body covers a sliver of it, if K is stiff).
-            // On the staggered grid a face between a body cell and its neighbour carries
-            // half the cell's K, so the neighbours' fluid is partly forced too: each
-            // neighbour cell counts with half its mass per forced face (at most whole).
-            // Counting too much fluid is safe (the error then decays by -(M - M_true) /
-            // (m + M) a step); too little is not.
-            let v_cell = grid.cell_volume();
-            let (mut inside, mut mu) = (0.0, [0.0; 3]);
-            let set: std::collections::BTreeMap<u32, f64> = self.cells[b]
-                .iter()
-                .zip(&self.k[b])
-                .map(|((c, _), k)| (c.0, *k))
-                .collect();
-            // Ordered, so the shell's sum below is the same in every run (a HashMap's order is
-            // random per process, and the sum's last bits with it).
-            let mut shell: std::collections::BTreeMap<u32, f64> = Default::default();
-            for ((c, _), kc) in self.cells[b].iter().zip(&self.k[b]) {
-                let cell_mass = density * void_fraction[c.0 as usize] * v_cell;
-                let a = dt * kc / cell_mass;
-                let fraction = a / (1.0 + a);
-                let mc = cell_mass * fraction;
-                inside += mc;
-                vec3::add_assign(&mut mu, vec3::scale(velocity[c.0 as usize], mc));
-                let ijk = grid.ijk(c.0 as usize);
-                for axis in 0..3 {
-                    for step in [-1i64, 1] {
-                        let mut n = ijk;
-                        let Some(i) = grid.axis_index(axis, ijk[axis] as i64 + step) else {
-                            continue;
-                        };
-                        n[axis] = i;
-                        let nc = grid.index(n[0], n[1], n[2]) as u32;
-                        if !set.contains_key(&nc) {
-                            let a_face = 0.5 * a;
-                            *shell.entry(nc).or_insert(0.0) += 0.5 * a_face / (1.0 + a_face);
-                        }
-                    }
-                }
-            }
-            // The shell's fluid only weighs in the implicit mass (stability), not in the
-            // catch-up velocity: in a steady fall it moves slower than the body, and would
-            // otherwise bias the force balance.
-            let mut shell_mass = 0.0;
-            for (nc, share) in shell {
-                let cell_mass = density * void_fraction[nc as usize] * v_cell;
-                shell_mass += cell_mass * share.min(1.0);
-            }
-            let other = load.explicit[i];
-            let force = if inside > 0.0 {
-                let mean = vec3::scale(mu, 1.0 / inside);
-                let g_total = vec3::add(vec3::scale(gravity, m), other);
-                let catch_up = vec3::scale(vec3::sub(mean, u), inside / dt);
-                let implicit = inside + shell_mass;
-                vec3::scale(
-                    vec3::sub(
-                        vec3::scale(vec3::add(catch_up, drag), m),
-                        vec3::scale(g_total, implicit),
-                    ),
-                    1.0 / (m + implicit),
-                )
-            } else {
-                drag
-            };
-            load.drag_coefficient[i] = 0.0;
-            load.explicit[i] = vec3::add(other, force);
-            if !load.explicit_torque.is_empty() {
-                load.explicit_torque[i] = l.torque;
-            }
-        }
     }
 
     /// The turning part of each body's exchange (implicit exchange): the fluid in cell c
@@ -459,5 +396,6 @@ impl BodyCoupler {
     }
 }
 
+mod motion;
 #[cfg(test)]
 mod tests;
