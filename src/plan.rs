@@ -802,6 +802,7 @@ fn fluid_plan(
         FormulationName::A => Formulation::A,
         FormulationName::B => Formulation::B,
     };
+    config.convection = f.convection;
     config.gravity = scene.scene.gravity;
     config.initial_velocity = f.initial_velocity;
     config.piso_correctors = f.correctors;

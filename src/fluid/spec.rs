@@ -4,7 +4,22 @@
 
 use crate::fluid::boundary::Boundary;
 use crate::grid::Grid;
+use crate::scene::names::{named_enum, unknown_name_message};
 use crate::vec3::Vec3;
+use serde::{Deserialize, Serialize};
+
+named_enum!(
+    /// How the momentum equation's convection term is discretised.
+    Convection, "convection scheme", default = Upwind, {
+        /// First-order upwind, implicit: bounded at any Courant number, first order in
+        /// space (its numerical viscosity is |u| dx / 2).
+        Upwind => "upwind",
+        /// The upwind scheme plus a deferred correction to van Leer's TVD face value
+        /// (van Leer, J. Comput. Phys. 14, 1974), from the previous step's velocities:
+        /// second order where the velocity is smooth, bounded at extrema.
+        VanLeer => "van_leer",
+    }
+);
 
 /// Where the particle-fluid coupling terms go (Zhou et al. 2010).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -24,6 +39,8 @@ pub struct FluidSpec {
     /// Dynamic viscosity, Pa s.
     pub viscosity: f64,
     pub formulation: Formulation,
+    /// The convection scheme of the momentum equation.
+    pub convection: Convection,
     /// m/s^2.
     pub gravity: Vec3,
     /// `[axis][side]`: x min, x max, y min, ... (Periodic on both sides of the grid's
@@ -58,7 +75,7 @@ pub struct FluidSpec {
 }
 
 impl FluidSpec {
-    /// Defaults: model A, no gravity, no-slip walls on the non-periodic faces (periodic
+    /// Defaults: model A, upwind convection, no gravity, no-slip walls on the non-periodic faces (periodic
     /// faces where the grid is periodic), no solid cells, fluid at rest, 2 PISO correctors,
     /// a predictor of at most 20 sweeps to 1e-6, pressure tolerance 1e-9 (relative 0.01 in
     /// the correctors before the last) with at most 2000 iterations, CFL limit 5.
@@ -75,6 +92,7 @@ impl FluidSpec {
             density,
             viscosity,
             formulation: Formulation::A,
+            convection: Convection::Upwind,
             gravity: [0.0; 3],
             boundaries,
             solid: Vec::new(),

@@ -8,6 +8,7 @@ pub use crate::coupling::drag::DragLaw;
 pub use crate::coupling::exchange::ExchangeMode;
 pub use crate::coupling::interpolate::InterpolationMethod;
 pub use crate::coupling::void_fraction::VoidFractionModel;
+pub use crate::fluid::spec::Convection;
 use serde::{Deserialize, Serialize};
 
 /// `[fluid]`.
@@ -29,6 +30,10 @@ pub struct FluidSpec {
     /// `A` (default) or `B` (Zhou, Kuang, Chu & Yu 2010).
     #[serde(default)]
     pub formulation: FormulationName,
+    /// Convection scheme of the momentum equation: `upwind` (default, first order) or
+    /// `van_leer` (second order where the flow is smooth, bounded).
+    #[serde(default)]
+    pub convection: Convection,
     /// PISO correctors, >= 2. Default 2.
     #[serde(default = "default_correctors")]
     pub correctors: usize,

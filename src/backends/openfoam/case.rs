@@ -12,7 +12,7 @@
 //! upwind convection, central (linear) diffusion and gradients.
 
 use super::OpenFoamError;
-use crate::fluid::native::{Boundary, Formulation, NativeFluidConfig};
+use crate::fluid::native::{Boundary, Convection, Formulation, NativeFluidConfig};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -90,7 +90,7 @@ pub fn write_case(
             block_mesh_dict(config, &kinds),
         ),
         ("system/controlDict".into(), control_dict(dt, steps)),
-        ("system/fvSchemes".into(), fv_schemes()),
+        ("system/fvSchemes".into(), fv_schemes(config.convection)),
         ("system/fvSolution".into(), fv_solution(config)),
         (
             "constant/transportProperties".into(),
@@ -209,16 +209,23 @@ pub(super) fn control_dict(dt: f64, steps: u64) -> String {
     s
 }
 
-pub(super) fn fv_schemes() -> String {
+/// The schemes: Euler in time, linear gradients and Laplacians, and the momentum's
+/// convection as the scene asks: `upwind`, or `vanLeerV` (OpenFOAM's van Leer TVD limiter
+/// for vectors) for `van_leer`.
+pub(super) fn fv_schemes(convection: Convection) -> String {
+    let div = match convection {
+        Convection::Upwind => "upwind",
+        Convection::VanLeer => "vanLeerV",
+    };
     let mut s = header("dictionary", "system", "fvSchemes");
-    s.push_str(
-        "ddtSchemes { default Euler; }\n\
-         gradSchemes { default Gauss linear; }\n\
-         divSchemes { default none; div(phi,U) Gauss upwind; }\n\
-         laplacianSchemes { default Gauss linear corrected; }\n\
-         interpolationSchemes { default linear; }\n\
-         snGradSchemes { default corrected; }\n",
-    );
+    s.push_str(&format!(
+        "ddtSchemes {{ default Euler; }}\n\
+         gradSchemes {{ default Gauss linear; }}\n\
+         divSchemes {{ default none; div(phi,U) Gauss {div}; }}\n\
+         laplacianSchemes {{ default Gauss linear corrected; }}\n\
+         interpolationSchemes {{ default linear; }}\n\
+         snGradSchemes {{ default corrected; }}\n"
+    ));
     s
 }
 

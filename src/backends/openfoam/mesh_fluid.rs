@@ -94,7 +94,7 @@ pub fn prepare_case(
     copy_dir(source, dest)?;
     for (name, text) in WRITTEN_FILES.iter().zip([
         control_dict(dt, steps),
-        fv_schemes(),
+        fv_schemes(config.convection),
         fv_solution(config),
         transport_properties(config),
     ]) {

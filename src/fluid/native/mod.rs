@@ -65,7 +65,7 @@ mod step;
 pub use crate::fluid::boundary::{Boundary, TimeFunction};
 /// The spec under its old name (transitional: the rest of the code moves to [`FluidSpec`]).
 pub use crate::fluid::spec::FluidSpec as NativeFluidConfig;
-pub use crate::fluid::spec::{round_pipe, FluidSpec, Formulation};
+pub use crate::fluid::spec::{round_pipe, Convection, FluidSpec, Formulation};
 pub use limits::TimeStepLimits;
 
 use self::faces::FaceSet;
@@ -89,6 +89,7 @@ pub struct NativeFluid {
     density: f64,
     viscosity: f64,
     formulation: Formulation,
+    convection: Convection,
     gravity: Vec3,
     boundaries: [[Boundary; 2]; 3],
     outlet_pressure: [[f64; 2]; 3],

@@ -13,7 +13,7 @@
 //! previous step, which keeps a_P >= sum a_nb (bounded, diagonally dominant) for any dt.
 
 use super::faces::{FaceKind, FaceSet, INLET, NONE, WALL};
-use crate::fluid::spec::Formulation;
+use crate::fluid::spec::{Convection, Formulation};
 use crate::vec3::Vec3;
 
 /// The assembled equations of one component, one entry per face (fixed faces: a_P = 1,
@@ -43,6 +43,7 @@ pub(crate) struct MomentumInputs<'a> {
     pub density: f64,
     pub viscosity: f64,
     pub formulation: Formulation,
+    pub convection: Convection,
     pub gravity: Vec3,
     pub dt: f64,
     pub spacing: Vec3,
@@ -159,6 +160,9 @@ pub(crate) fn assemble(fs: &FaceSet, u: &[f64], inp: &MomentumInputs, sys: &mut 
                 };
                 // Upwind: only inflow couples to the neighbour.
                 let conv = if s == 0 { m.max(0.0) } else { (-m).max(0.0) } * inv_dx[a];
+                if inp.convection == Convection::VanLeer && code < INLET {
+                    b -= deferred_correction(fs, f, slot, u, m) * inv_dx[a];
+                }
                 match code {
                     WALL => ap += 2.0 * visc + conv,
                     INLET => {
@@ -178,6 +182,32 @@ pub(crate) fn assemble(fs: &FaceSet, u: &[f64], inp: &MomentumInputs, sys: &mut 
         sys.b[f] = b;
         sys.dp[f] = c_eps / ap;
     }
+}
+
+/// The deferred correction of the convection through side `slot` (= 2 a + s) of face `f`'s
+/// control volume, m_out (phi_vL - phi_up), kg/(m^2 s) m/s: the non-conservative convection
+/// is sum over the sides of m_out (phi_side - u_P) / dx, with m_out the mass flux density out
+/// through the side (`m` is along +a) and phi_side the velocity there; upwind takes
+/// phi_up = the upwind node's (u_P on an outflow side: no term), van Leer's TVD value
+/// phi_vL = u_U + psi(r) (u_D - u_U) / 2, r = (u_U - u_UU) / (u_D - u_U),
+/// psi(r) = (r + |r|) / (1 + |r|), with U, D the nodes upwind and downwind of the side and
+/// UU the next one upwind. Zero where UU is a wall, an inlet or missing (first order next to
+/// boundaries). `u` the old velocities; `slot`'s neighbour is a face.
+fn deferred_correction(fs: &FaceSet, f: usize, slot: usize, u: &[f64], m: f64) -> f64 {
+    let (a, s) = (slot / 2, slot % 2);
+    let g = fs.neighbours[f][slot] as usize;
+    let m_out = if s == 0 { -m } else { m };
+    let (far, up, down) = if m_out > 0.0 {
+        (fs.neighbours[f][2 * a + 1 - s], u[f], u[g])
+    } else {
+        (fs.neighbours[g][slot], u[g], u[f])
+    };
+    if far >= INLET || down == up {
+        return 0.0;
+    }
+    let r = (up - u[far as usize]) / (down - up);
+    let psi = (r + r.abs()) / (1.0 + r.abs());
+    m_out * 0.5 * psi * (down - up)
 }
 
 /// H(u)/a_P = (b + sum a_nb u_nb) / a_P on the unknown faces; the fixed value elsewhere.

@@ -260,6 +260,7 @@ impl NativeFluid {
             density: self.density,
             viscosity: self.viscosity,
             formulation: self.formulation,
+            convection: self.convection,
             gravity: self.gravity,
             dt,
             spacing: self.grid.spacing,

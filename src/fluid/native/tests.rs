@@ -394,3 +394,59 @@ fn timing_lists_the_stages() {
     assert_eq!(names, STAGES);
     assert!((fluid.time() - 1e-3).abs() < 1e-18);
 }
+
+/// A transverse wave u_y = A sin(2 pi x / L) carried along x by a uniform u_x = U in a
+/// periodic box, one period (nearly inviscid, Courant 0.02 so that the implicit Euler step's
+/// own damping, about 2 pi^2 C / n, stays under 0.5 %): upwind's numerical viscosity U dx / 2
+/// takes exp(-2 pi^2 / n) of the amplitude (0.54 at n = 32); van Leer's deferred correction
+/// keeps far more of it, with an error that falls faster than first order as the cells
+/// halve.
+fn advected_wave_error(n: usize, convection: Convection) -> f64 {
+    let length = 0.1;
+    let grid = Grid::new([0.0; 3], [length, 0.0125, 0.0125], [n, 4, 4], [true; 3]);
+    let mut cfg = NativeFluidConfig::new(grid.clone(), 1.0, 1e-12);
+    cfg.convection = convection;
+    let speed = 1.0;
+    cfg.initial_velocity = [speed, 0.0, 0.0];
+    let mut fluid = NativeFluid::new(cfg).unwrap();
+    let k = 2.0 * std::f64::consts::PI / length;
+    let h = length / n as f64;
+    let wave = |x: f64| 0.01 * (k * x).sin();
+    let faces_y = fluid.faces[1].clone();
+    for f in 0..faces_y.len() {
+        let i = f % faces_y.dims[0];
+        fluid.u[1][f] = wave((i as f64 + 0.5) * h);
+    }
+    let dt = 0.02 * h / speed;
+    let steps = (length / speed / dt).round() as usize;
+    let ex = EmptyExchange::new(grid.len());
+    for _ in 0..steps {
+        fluid.advance(dt, &ex.view()).unwrap();
+    }
+    let mut worst: f64 = 0.0;
+    for f in 0..faces_y.len() {
+        let i = f % faces_y.dims[0];
+        worst = worst.max((fluid.u[1][f] - wave((i as f64 + 0.5) * h)).abs());
+    }
+    worst / 0.01
+}
+
+#[test]
+fn van_leer_convection_is_more_accurate_than_upwind_and_converges_faster() {
+    let upwind = advected_wave_error(32, Convection::Upwind);
+    let coarse = advected_wave_error(16, Convection::VanLeer);
+    let fine = advected_wave_error(32, Convection::VanLeer);
+    eprintln!("wave error after a period: upwind {upwind:.4}; van Leer n = 16 {coarse:.4}, n = 32 {fine:.4}");
+    // Upwind: 1 - exp(-2 pi^2 / 32) = 0.46 of the amplitude lost (plus the phase: none).
+    assert!((upwind - 0.46).abs() < 0.05, "upwind error {upwind}");
+    assert!(
+        fine < 0.25 * upwind,
+        "van Leer {fine} against upwind {upwind}"
+    );
+    // TVD limiters clip extrema (locally first order there), so between first order (a
+    // factor 2) and second (4) overall; measured 0.197 and 0.079, a factor 2.5.
+    assert!(
+        coarse / fine > 2.2,
+        "van Leer: n = 16: {coarse}, n = 32: {fine}"
+    );
+}
