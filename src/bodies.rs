@@ -5,7 +5,7 @@
 //! each body's fluid model is resolved with the reason `fluidize check` prints.
 
 use crate::particles::InitialParticles;
-use crate::scene::bodies::{fictitious_diameter, resolve_model, BodyModel};
+use crate::scene::bodies::{fictitious_diameter, read_velocity_series, resolve_model, BodyModel};
 use crate::scene::Scene;
 use crate::vec3;
 
@@ -26,6 +26,9 @@ pub struct BodyPlan {
     pub alpha_fic: f64,
     /// Penalization time, s (penalization model).
     pub eta: f64,
+    /// Its measured vertical velocity history, (time s, velocity m/s) rows
+    /// (`reference_velocity`; empty without one).
+    pub reference_velocity: Vec<(f64, f64)>,
 }
 
 /// The bodies of a scene, in order.
@@ -48,6 +51,12 @@ pub fn body_plans(scene: &Scene) -> Vec<BodyPlan> {
                 },
                 alpha_fic: b.alpha_fic,
                 eta: b.eta,
+                // Checked when the scene was validated.
+                reference_velocity: b
+                    .reference_velocity
+                    .as_ref()
+                    .and_then(|f| read_velocity_series(&scene.base_dir().join(f)).ok())
+                    .unwrap_or_default(),
             }
         })
         .collect()

@@ -175,6 +175,7 @@ impl Observer {
                 | MetricName::ChannelProfileError
                 | MetricName::SphereHeightMean
                 | MetricName::SphereFluidForceZ
+                | MetricName::VelocityHistoryError
                 | MetricName::BedHeightMean
                 | MetricName::BedHeightStd
                 | MetricName::PlugCountMean
@@ -183,6 +184,40 @@ impl Observer {
             out.insert(m.name().to_string(), v);
         }
         out
+    }
+}
+
+/// The largest difference between a simulated velocity history `samples` and a measured
+/// one `reference` (both `(time s, velocity m/s)` in increasing time) at the reference's
+/// times inside the simulated span, the simulated velocity interpolated linearly, over the
+/// largest reference speed among those times (metric `velocity_history_error`). NaN when
+/// no reference time falls inside the span.
+pub fn velocity_history_error(samples: &[(f64, f64)], reference: &[(f64, f64)]) -> f64 {
+    let (Some(first), Some(last)) = (samples.first(), samples.last()) else {
+        return f64::NAN;
+    };
+    let (mut worst, mut top) = (0.0f64, 0.0f64);
+    let mut k = 0;
+    for &(t, u_ref) in reference {
+        if t < first.0 || t > last.0 {
+            continue;
+        }
+        while k + 1 < samples.len() && samples[k + 1].0 < t {
+            k += 1;
+        }
+        let (a, b) = (samples[k], samples[(k + 1).min(samples.len() - 1)]);
+        let u = if b.0 > a.0 {
+            a.1 + (b.1 - a.1) * (t - a.0) / (b.0 - a.0)
+        } else {
+            a.1
+        };
+        worst = worst.max((u - u_ref).abs());
+        top = top.max(u_ref.abs());
+    }
+    if top > 0.0 {
+        worst / top
+    } else {
+        f64::NAN
     }
 }
 
@@ -356,6 +391,20 @@ mod tests {
             results.push(m);
         }
         assert_eq!(results[0], results[1]);
+    }
+
+    #[test]
+    fn velocity_history_error_interpolates_and_scales_by_the_top_speed() {
+        // Simulated: u = -t (every 0.1 s to 1 s); measured: -t + 0.01 at 0.25 s, -0.5 at
+        // 0.5 s, -t at 0.95 s, and a point outside the span (ignored).
+        let samples: Vec<(f64, f64)> = (0..=10)
+            .map(|k| (0.1 * k as f64, -0.1 * k as f64))
+            .collect();
+        let reference = [(0.25, -0.24), (0.5, -0.5), (0.95, -0.95), (2.0, 0.0)];
+        let e = velocity_history_error(&samples, &reference);
+        assert!((e - 0.01 / 0.95).abs() < 1e-12, "{e}");
+        assert!(velocity_history_error(&samples, &[(3.0, 1.0)]).is_nan());
+        assert!(velocity_history_error(&[], &reference).is_nan());
     }
 
     #[test]

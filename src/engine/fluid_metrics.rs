@@ -90,6 +90,9 @@ pub struct FluidAverages {
     body_height_count: u64,
     body_force_sum: f64,
     body_force_count: u64,
+    /// The first body's (time, vertical velocity) after every CFD step, when
+    /// `velocity_history_error` is asked for.
+    body_velocity: Vec<(f64, f64)>,
 }
 
 impl FluidAverages {
@@ -118,15 +121,25 @@ impl FluidAverages {
         }
     }
 
-    /// After CFD step `step` and the particles' interval: the pressure drop `dp`, the walls'
-    /// force on the particles and the first body's height.
+    /// After CFD step `step` and the particles' interval, at time `time`: the pressure drop
+    /// `dp`, the walls' force on the particles and the first body's height (and velocity,
+    /// every step, for `velocity_history_error`).
     pub fn stepped(
         &mut self,
         step: u64,
+        time: f64,
         dp: f64,
         particles: Option<(&ParticleState, Option<Vec3>)>,
         plan: &Plan,
     ) {
+        if let (Some((s, _)), true) = (
+            particles,
+            plan.metrics.contains(&MetricName::VelocityHistoryError),
+        ) {
+            if let Some(k) = s.id.iter().position(|i| i.0 == 0) {
+                self.body_velocity.push((time, s.velocity[k][2]));
+            }
+        }
         if !self.counts(step) {
             return;
         }
@@ -179,6 +192,17 @@ impl FluidAverages {
                 "sphere_fluid_force_z".to_string(),
                 self.body_force_sum / self.body_force_count as f64,
             );
+        }
+        if let Some(b) = plan.bodies.first() {
+            if plan.metrics.contains(&MetricName::VelocityHistoryError) {
+                out.insert(
+                    "velocity_history_error".to_string(),
+                    crate::metrics::velocity_history_error(
+                        &self.body_velocity,
+                        &b.reference_velocity,
+                    ),
+                );
+            }
         }
         if self.body_height_count > 0 {
             out.insert(

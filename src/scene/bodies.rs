@@ -66,6 +66,63 @@ pub struct BodySpec {
     /// Penalization time eta, s (> 0): permeability over viscosity. Default 1e-5 s.
     #[serde(default = "default_eta")]
     pub eta: f64,
+    /// A measured history of the body's vertical velocity to compare with (metric
+    /// `velocity_history_error`): a CSV file, relative to the scene file, of time (s) and
+    /// velocity (m/s) rows in increasing time, after `#` comment lines and one header line.
+    #[serde(default)]
+    pub reference_velocity: Option<String>,
+}
+
+/// Reads a velocity history (`reference_velocity`): lines starting with `#` are comments,
+/// the first other line is a header, then `time, velocity` rows, at least two, times
+/// increasing. The error says what is wrong, and where.
+pub fn read_velocity_series(path: &std::path::Path) -> Result<Vec<(f64, f64)>, String> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let mut rows: Vec<(f64, f64)> = Vec::new();
+    let mut header = false;
+    for (n, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        if !header {
+            header = true;
+            continue;
+        }
+        let bad = || {
+            format!(
+                "{} line {}: `{line}` is not two numbers `time, velocity`",
+                path.display(),
+                n + 1
+            )
+        };
+        let mut parts = line.split(',').map(|x| x.trim().parse::<f64>());
+        let (Some(Ok(t)), Some(Ok(u)), None) = (parts.next(), parts.next(), parts.next()) else {
+            return Err(bad());
+        };
+        if !(t.is_finite() && u.is_finite()) {
+            return Err(bad());
+        }
+        if let Some(&(last, _)) = rows.last() {
+            if t <= last {
+                return Err(format!(
+                    "{} line {}: time {t} s does not increase (the row before: {last} s)",
+                    path.display(),
+                    n + 1
+                ));
+            }
+        }
+        rows.push((t, u));
+    }
+    if rows.len() < 2 {
+        return Err(format!(
+            "{}: needs at least two `time, velocity` rows after the header, found {}",
+            path.display(),
+            rows.len()
+        ));
+    }
+    Ok(rows)
 }
 
 fn default_alpha_fic() -> f64 {
@@ -129,6 +186,19 @@ pub fn validate(scene: &Scene) -> Result<(), SceneError> {
     let c = Checker::new(scene);
     // The metrics of the first body need one (and its fluid force a fluid).
     for m in &scene.scene.metrics {
+        if *m == MetricName::VelocityHistoryError
+            && scene
+                .bodies
+                .first()
+                .and_then(|b| b.reference_velocity.as_ref())
+                .is_none()
+        {
+            return Err(c.fail(
+                "scene.metrics",
+                format!("{:?}", m.name()),
+                "compares the first [[bodies]] entry's vertical velocity with its measured history: needs bodies.0.reference_velocity (a CSV file of time and velocity)",
+            ));
+        }
         let needs_fluid = *m == MetricName::SphereFluidForceZ;
         let body_metric = needs_fluid || *m == MetricName::SphereHeightMean;
         if body_metric && (scene.bodies.is_empty() || (needs_fluid && scene.fluid.is_none())) {
@@ -218,6 +288,17 @@ pub fn validate(scene: &Scene) -> Result<(), SceneError> {
                     ),
                 ));
             }
+        }
+        if let Some(file) = &b.reference_velocity {
+            read_velocity_series(&scene.base_dir().join(file)).map_err(|why| {
+                c.fail(
+                    &format!("{at}.reference_velocity"),
+                    format!("{file:?}"),
+                    format!(
+                        "a CSV file of the measured velocity, relative to the scene file: {why}"
+                    ),
+                )
+            })?;
         }
         let (model, _) = resolve_model(scene, b);
         let has_bed = scene

@@ -199,6 +199,12 @@ named_enum!(
         /// id 0), drag and the other fluid forces, averaged over the CFD steps of the second
         /// half of a coupled run, N.
         SphereFluidForceZ => "sphere_fluid_force_z",
+        /// The first body's vertical velocity against its measured history
+        /// (`bodies.0.reference_velocity`) over the run: the largest difference at the
+        /// history's times within the run (the body's velocity interpolated linearly between
+        /// CFD steps) over the history's largest speed. A fraction (0.05: within 5 % of the
+        /// measured top speed everywhere).
+        VelocityHistoryError => "velocity_history_error",
         /// Bed height (as `bed_height`) averaged over the CFD steps of the second half of a
         /// coupled run, m.
         BedHeightMean => "bed_height_mean",

@@ -55,6 +55,7 @@ fn scene_with(d_fic: f64, model: BodyModel) -> (Grid, ParticleState, BodyCoupler
         d_fic,
         alpha_fic: 0.74,
         eta: 1e-5,
+        reference_velocity: Vec::new(),
     };
     (grid, s, BodyCoupler::new(&[plan], DragLaw::Gidaspow))
 }

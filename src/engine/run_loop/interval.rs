@@ -179,7 +179,8 @@ impl Run<'_> {
             .dem
             .as_ref()
             .map(|d| (d.side().state(), d.side().diagnostics().wall_force));
-        f.averages.stepped(step, dp, particles, plan);
+        let time = f.side.time();
+        f.averages.stepped(step, time, dp, particles, plan);
         if let (Some(b), Some(d)) = (&mut f.bed, &self.dem) {
             let row = b.sample(d.side().state(), f.averages.counts(step));
             if let (Some(ts), true) = (
