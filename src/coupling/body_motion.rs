@@ -34,7 +34,8 @@
 //! O(dt), and amplifies an error by (C - M_e) / (m + C): stable for any m once
 //! C > (M_e - m) / 2, and exact after one step when C = M_e. C is the estimate of M_e
 //! ([`forced_fluid`]): the fluid the step moved along outside the body's volume plus, for a
-//! penalized body, the potential-flow added mass of a sphere, C_m rho V. The force held over
+//! penalized body, the potential-flow added mass of a sphere, C_m rho V, and the viscous
+//! layer the step drags along ([`viscous_layer_mass`]). The force held over
 //! the coming interval is F_h + C (a - a') (and the same for the rotation, without added mass:
 //! a sphere turning in potential flow moves no fluid).
 
@@ -163,6 +164,23 @@ pub fn forced_fluid(
         add(&mut out, CellIndex(nc), mass);
     }
     out
+}
+
+/// The fluid a viscous liquid drags along with a sphere of radius `r` in a step of `dt`
+/// beyond its added mass, kg: the unsteady Stokes response to a step change of the
+/// sphere's velocity (Basset's history force, 6 pi mu r^2 dU / sqrt(pi nu t), integrated
+/// over the step: 12 sqrt(pi) rho r^2 sqrt(nu dt)), plus the step's lag of the Stokes drag,
+/// 6 pi mu r dt (a force proportional to the velocity, held one step, acts as that mass on
+/// the step's change). Against the sphere's fluid mass rho V it is 5.1 s + 4.5 s^2,
+/// s = sqrt(nu dt) / r: small for a liquid of Re 30 on a step of a few ms (0.4 for ten
+/// Cate's E4), several times the body's mass in a very viscous liquid (s about 1), where the
+/// cut cells' shell of [`forced_fluid`] (about a cell thick, and thinner on finer cells)
+/// misses it and the step diverges. An overestimate at higher Re, which is safe: the
+/// virtual mass then only damps, by O(dt).
+pub fn viscous_layer_mass(density: f64, viscosity: f64, r: f64, dt: f64) -> f64 {
+    let nu = viscosity / density;
+    12.0 * std::f64::consts::PI.sqrt() * density * r * r * (nu * dt).sqrt()
+        + 6.0 * std::f64::consts::PI * viscosity * r * dt
 }
 
 /// One step of the body with the virtual mass `virtual_mass` = C (module doc): the fluid

@@ -216,3 +216,24 @@ fn the_inside_fluid_inertia_cancels() {
     let (f, _) = hydrodynamic_load(drag, [0.0; 3], None, rho, dt);
     assert_eq!(f, drag);
 }
+
+#[test]
+fn viscous_layer_mass_is_basset_and_the_lagged_stokes_drag() {
+    // Against the sphere's fluid mass rho V: 12 sqrt(pi) r^2 delta / (4/3 pi r^3) = 9 delta
+    // / (sqrt(pi) r) = 5.08 s, and 6 pi mu r dt / (rho 4/3 pi r^3) = 4.5 s^2, s = delta / r,
+    // delta = sqrt(nu dt).
+    let (rho, mu, r): (f64, f64, f64) = (1000.0, 5.0, 0.005);
+    let fluid_mass = rho * 4.0 / 3.0 * PI * r.powi(3);
+    for dt in [1e-4, 1e-3, 4e-3] {
+        let s = (mu / rho * dt).sqrt() / r;
+        let expected = fluid_mass * (9.0 / PI.sqrt() * s + 4.5 * s * s);
+        let got = viscous_layer_mass(rho, mu, r, dt);
+        assert!(
+            (got - expected).abs() < 1e-12 * expected,
+            "{got} vs {expected}"
+        );
+    }
+    // A step a quarter as long drags about half the layer along.
+    let ratio = viscous_layer_mass(rho, 1e-3, r, 1e-3) / viscous_layer_mass(rho, 1e-3, r, 4e-3);
+    assert!((ratio - 0.5).abs() < 0.01, "{ratio}");
+}

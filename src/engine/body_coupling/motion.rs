@@ -5,7 +5,7 @@
 
 use super::BodyCoupler;
 use crate::coupling::body_motion::{
-    forced_fluid, hydrodynamic_load, inside_momentum, virtual_mass_step,
+    forced_fluid, hydrodynamic_load, inside_momentum, virtual_mass_step, viscous_layer_mass,
     SPHERE_ADDED_MASS_COEFFICIENT,
 };
 use crate::coupling::forces;
@@ -29,7 +29,8 @@ impl BodyCoupler {
     /// [`crate::coupling::body_motion`]). F_h = sum_c K_c (u_c' - U - w x r_c), minus what the
     /// fluid received, plus for a penalized body rho (I' - I) / dt, the change of the fluid's
     /// momentum in its volume; then the virtual-mass step with C the fluid the step moved
-    /// along outside the body's volume (plus C_m rho V for a penalized sphere) and the body's
+    /// along outside the body's volume (plus, for a penalized sphere, C_m rho V and the viscous
+    /// layer the step drags along; `viscosity` the fluid's, Pa s) and the body's
     /// acceleration over the previous interval, with the body's weight and its other fluid
     /// forces as the known forces (contacts are not known here). The torque likewise; the
     /// implicit drag coefficient is set to zero (the force is explicit).
@@ -40,6 +41,7 @@ impl BodyCoupler {
         velocity: &[Vec3],
         void_fraction: &[f64],
         density: f64,
+        viscosity: f64,
         gravity: Vec3,
         dt: f64,
         s: &ParticleState,
@@ -76,6 +78,7 @@ impl BodyCoupler {
             let volume = forces::sphere_volume(2.0 * s.radius[i]);
             let added = if fluid_inside {
                 SPHERE_ADDED_MASS_COEFFICIENT * density * volume
+                    + viscous_layer_mass(density, viscosity, s.radius[i], dt)
             } else {
                 0.0
             };

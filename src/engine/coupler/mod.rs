@@ -415,6 +415,7 @@ impl Coupler {
                 fluid.velocity(),
                 &self.eps,
                 self.density,
+                self.viscosity,
                 self.gravity,
                 dt,
                 s,
