@@ -74,22 +74,34 @@ fn penalized_sphere_settles_at_the_wall_corrected_schiller_naumann_speed() {
     // Wall factor of Di Felice (Int. J. Multiphase Flow 22, 1996) for a sphere in a tube,
     // lambda = d / D: ((1 - lambda) / (1 - 0.33 lambda))^alpha,
     // alpha = (3.3 + 0.085 Re) / (1 + 0.1 Re); the box's side stands in for D.
-    let lambda = d / wide;
-    let alpha = (3.3 + 0.085 * re) / (1.0 + 0.1 * re);
-    let wall = ((1.0 - lambda) / (1.0 - 0.33 * lambda)).powf(alpha);
+    let wall_factor = |lambda: f64| {
+        let alpha = (3.3 + 0.085 * re) / (1.0 + 0.1 * re);
+        ((1.0 - lambda) / (1.0 - 0.33 * lambda)).powf(alpha)
+    };
+    let wall = wall_factor(d / wide);
     let reference = v_sn * wall;
     let error = (v - reference) / reference;
-    // Tolerance: the penalized surface is smeared over about half a cell on each side (the
-    // body's cut cells are forced whole, and the staggered faces next to them by half), so
-    // the sphere drags like one up to dx / 2 wider: d_eff / d = 1 + 1 / 8 at 4 cells per
-    // diameter, i.e. up to 12.5 % slower at fixed weight (drag ~ d at this Re). The study
-    // (docs/bodies-and-clumps.md, "What resolving the sphere costs") shows this error falling from 24 % to 2 % between 3 and 6 cells per diameter.
+    // Tolerance: 12.5 %, the discretisation at 4 cells per diameter. The penalized surface
+    // lies at the sphere's radius (coupling/penalized_surface.rs), so the error has no sign
+    // of its own: 0.1200 m/s here (+7.3 %), 0.1190 m/s at 6 cells per diameter, 0.9 % apart
+    // and 2.7 % above the first-order extrapolation to fine cells, 0.117 m/s
+    // (docs/bodies-and-clumps.md, "What resolving the sphere costs"); the rest is the
+    // reference's: a tube of the box's side stands in for the square box, whose corners
+    // leave the fluid more room.
     assert!(
         error.abs() < 0.125,
         "terminal velocity {v:.4} m/s, Schiller-Naumann {v_sn:.4} x wall factor {wall:.3} = {reference:.4} m/s: error {error:+.3}"
     );
-    // The smearing only ever slows the sphere.
-    assert!(v < reference * 1.02, "{v} vs {reference}");
+    // The box lies inside the tube through its corners (D = sqrt(2) x its side), and a
+    // sphere in a smaller container drags more (Helmholtz's minimum dissipation in Stokes
+    // flow; at Re = 14 by the same wall factor), so the converged speed is below that
+    // tube's, 0.1206 m/s; 2 % above it allows the 4-cell sphere's discretisation (2.7 %
+    // above the extrapolated speed, which is 3 % below that bound).
+    let outer = v_sn * wall_factor(d / (wide * std::f64::consts::SQRT_2));
+    assert!(
+        v < outer * 1.02,
+        "{v} m/s faster than the circumscribed tube's {outer} m/s"
+    );
 }
 
 /// The bed cases scaled down (a 20 mm sphere in 5,460 beads, a 50 x 25 mm box, starting at
