@@ -131,7 +131,7 @@ fn light_sphere_stays_above_heavy_sphere_in_a_bubbling_bed() {
     // Both 20 mm spheres start at 30 mm and settle with the loose lattice (to ~22 mm by
     // 0.08 s); the inlet ramps up over the first 0.2 s, and the mean is over the last 0.2 s.
     // The light one (0.75 x the bulk density) then rises towards the bed surface (measured
-    // 30.5 mm), the heavy one (1.61 x) stays low (23.8 mm): a gap of over two bead
+    // 30.1 mm), the heavy one (1.61 x) stays low (23.1 mm): a gap of over two bead
     // diameters, and the heavy one more than a bead diameter below its start.
     assert!(hl > hh + 0.0046, "light {hl:.4} m, heavy {hh:.4} m");
     assert!(
