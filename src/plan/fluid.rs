@@ -65,6 +65,7 @@ pub fn fluid_plan(
         FormulationName::A => Formulation::A,
         FormulationName::B => Formulation::B,
     };
+    config.convection = f.convection;
     config.gravity = scene.scene.gravity;
     config.initial_velocity = f.initial_velocity;
     config.piso_correctors = f.correctors;
