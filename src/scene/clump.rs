@@ -220,3 +220,28 @@ fn member_geometry(c: &Checker, key: &str, members: &[MemberSpec]) -> Result<(),
     }
     Ok(())
 }
+
+#[cfg(test)]
+impl ClumpSpec {
+    /// One clump named "t" of material "m" with these members (offset from the reference
+    /// point, diameter; m), everything else at its default: the unit tests' clump.
+    pub fn of_members(members: &[(Vec3, f64)]) -> ClumpSpec {
+        ClumpSpec {
+            name: "t".into(),
+            material: "m".into(),
+            members: members
+                .iter()
+                .map(|(o, d)| MemberSpec {
+                    offset: *o,
+                    diameter: *d,
+                })
+                .collect(),
+            count: 1,
+            region: None,
+            seed: 1,
+            velocity: [0.0; 3],
+            angular_velocity: [0.0; 3],
+            orientation: Default::default(),
+        }
+    }
+}

@@ -195,26 +195,9 @@ pub fn template(spec: &ClumpSpec, material: u16, density: f64) -> Template {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::clump::MemberSpec;
 
     fn spec(members: &[(Vec3, f64)]) -> ClumpSpec {
-        ClumpSpec {
-            name: "t".into(),
-            material: "m".into(),
-            members: members
-                .iter()
-                .map(|(o, d)| MemberSpec {
-                    offset: *o,
-                    diameter: *d,
-                })
-                .collect(),
-            count: 1,
-            region: None,
-            seed: 1,
-            velocity: [0.0; 3],
-            angular_velocity: [0.0; 3],
-            orientation: Default::default(),
-        }
+        ClumpSpec::of_members(members)
     }
 
     #[test]

@@ -356,26 +356,10 @@ mod tests {
     use super::*;
     use crate::particles::insert::clump_template::template;
     use crate::particles::insert::clumps::ClumpInit;
-    use crate::scene::clump::{ClumpSpec, MemberSpec};
+    use crate::scene::clump::ClumpSpec;
 
     fn spec(members: &[(Vec3, f64)]) -> ClumpSpec {
-        ClumpSpec {
-            name: "t".into(),
-            material: "m".into(),
-            members: members
-                .iter()
-                .map(|(o, d)| MemberSpec {
-                    offset: *o,
-                    diameter: *d,
-                })
-                .collect(),
-            count: 1,
-            region: None,
-            seed: 1,
-            velocity: [0.0; 3],
-            angular_velocity: [0.0; 3],
-            orientation: Default::default(),
-        }
+        ClumpSpec::of_members(members)
     }
 
     /// Drag per member summed to the body: a dimer at rest, members with drag coefficients

@@ -179,27 +179,12 @@ mod tests {
     use crate::particles::insert::clump_template::template;
     use crate::particles::insert::clumps::{ClumpInit, ClumpPlan};
     use crate::particles::quaternion::from_wxyz;
-    use crate::scene::clump::{ClumpSpec, MemberSpec};
+    use crate::scene::clump::ClumpSpec;
     use std::f64::consts::PI;
 
     fn dimer(r: f64, q: crate::particles::quaternion::Quat) -> (ClumpSet, f64) {
-        let spec = ClumpSpec {
-            name: "d".into(),
-            material: "m".into(),
-            members: [[0.0, 0.0, 0.0], [2.0 * r, 0.0, 0.0]]
-                .iter()
-                .map(|o| MemberSpec {
-                    offset: *o,
-                    diameter: 2.0 * r,
-                })
-                .collect(),
-            count: 1,
-            region: None,
-            seed: 1,
-            velocity: [0.0; 3],
-            angular_velocity: [0.0; 3],
-            orientation: Default::default(),
-        };
+        let spec =
+            ClumpSpec::of_members(&[([0.0, 0.0, 0.0], 2.0 * r), ([2.0 * r, 0.0, 0.0], 2.0 * r)]);
         let t = template(&spec, 0, 1000.0);
         let m = t.mass / 2.0;
         let plan = ClumpPlan {
