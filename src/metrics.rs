@@ -171,6 +171,8 @@ impl Observer {
                 | MetricName::BuoyantWeightPerArea
                 | MetricName::WallSupportPerArea
                 | MetricName::VoidFractionMean
+                | MetricName::BedVoidFraction
+                | MetricName::BedSurfaceHeight
                 | MetricName::SuperficialVelocity
                 | MetricName::ChannelProfileError
                 | MetricName::SphereHeightMean
@@ -267,6 +269,35 @@ pub fn bed_height(s: &ParticleState, floor: f64) -> f64 {
         }
     }
     tops.last().map(|t| t.0).unwrap_or(f64::NAN)
+}
+
+/// The bed's surface height above `floor` from its axial solid profile: twice the height of
+/// the solids' centroid (a bed of uniform solid fraction from the floor up to H has its
+/// centroid at H / 2; loose layers at the floor and the surface count with their solid, not
+/// as the tallest particle's top), m. Spheres: the centroid of each is its centre.
+pub fn bed_surface_height(s: &ParticleState, floor: f64) -> f64 {
+    let (mut v, mut vz) = (0.0, 0.0);
+    for i in 0..s.len() {
+        let vi = s.radius[i].powi(3);
+        v += vi;
+        vz += vi * (s.position[i][2] - floor);
+    }
+    if v > 0.0 {
+        2.0 * vz / v
+    } else {
+        f64::NAN
+    }
+}
+
+/// The bed's void fraction 1 - V_p / (A H) over the cross-section `area` (m^2) and the
+/// [`bed_surface_height`] H.
+pub fn bed_void_fraction(s: &ParticleState, floor: f64, area: f64) -> f64 {
+    let solid: f64 = s
+        .radius
+        .iter()
+        .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
+        .sum();
+    1.0 - solid / (area * bed_surface_height(s, floor))
 }
 
 /// Solid fraction of a settled bed in its core: the box two largest diameters away from
@@ -464,6 +495,31 @@ mod tests {
         assert!(
             (phi - expected).abs() / expected < 0.01,
             "{phi} vs {expected}"
+        );
+    }
+
+    #[test]
+    fn bed_void_fraction_of_a_cubic_lattice_is_its_own() {
+        // 4 x 4 x 5 spheres of diameter d on a cubic lattice of spacing d from the floor:
+        // eps = 1 - pi / 6 over the box 4d x 4d x 5d, whatever the layering.
+        let d = 1e-3;
+        let mut s = state(0, [0.0; 3]);
+        s.position.clear();
+        s.radius.clear();
+        for k in 0..5 {
+            for j in 0..4 {
+                for i in 0..4 {
+                    let c = |n: usize| (n as f64 + 0.5) * d;
+                    s.position.push([c(i), c(j), c(k)]);
+                    s.radius.push(0.5 * d);
+                }
+            }
+        }
+        assert!((bed_surface_height(&s, 0.0) - 5.0 * d).abs() < 1e-15);
+        let eps = bed_void_fraction(&s, 0.0, 16.0 * d * d);
+        assert!(
+            (eps - (1.0 - std::f64::consts::PI / 6.0)).abs() < 1e-12,
+            "{eps}"
         );
     }
 }

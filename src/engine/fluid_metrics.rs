@@ -223,6 +223,15 @@ impl FluidAverages {
                 w += (s.mass[i] / v - density) * g * v;
             }
             out.insert("buoyant_weight_per_area".to_string(), w / area);
+            let bed = crate::metrics::without_bodies(s, plan.bodies.len() as u64);
+            out.insert(
+                "bed_void_fraction".to_string(),
+                crate::metrics::bed_void_fraction(&bed, plan.domain_min[2], area),
+            );
+            out.insert(
+                "bed_surface_height".to_string(),
+                crate::metrics::bed_surface_height(&bed, plan.domain_min[2]),
+            );
             if self.wall_up_count > 0 {
                 out.insert(
                     "wall_support_per_area".to_string(),

@@ -184,6 +184,13 @@ named_enum!(
         WallSupportPerArea => "wall_support_per_area",
         /// Mean void fraction of the cells inside the bed.
         VoidFractionMean => "void_fraction_mean",
+        /// The bed's own void fraction: 1 - V_p / (A H), H twice the height of the solid's
+        /// centroid above the floor (a uniform bed's surface), A the flow cross-section;
+        /// independent of the cells.
+        BedVoidFraction => "bed_void_fraction",
+        /// The height H of that void fraction: twice the height of the solid's centroid
+        /// above the floor, m.
+        BedSurfaceHeight => "bed_surface_height",
         /// Inlet superficial velocity at the end, m/s.
         SuperficialVelocity => "superficial_velocity",
         /// Sauter mean diameter of the particles, m.

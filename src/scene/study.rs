@@ -85,8 +85,8 @@ impl ReferenceFormula {
         match self {
             ReferenceFormula::SchillerNaumannTerminalVelocity => &[],
             ReferenceFormula::ErgunPressureDrop => &[
-                MetricName::VoidFractionMean,
-                MetricName::BedHeight,
+                MetricName::BedVoidFraction,
+                MetricName::BedSurfaceHeight,
                 MetricName::ParticleDiameter,
                 MetricName::SuperficialVelocity,
             ],

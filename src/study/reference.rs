@@ -255,8 +255,8 @@ pub fn formula_reference(
         ReferenceFormula::ErgunPressureDrop => {
             let (rho, mu) = fluid()?;
             Ok(ergun_pressure_drop(
-                metric(MetricName::VoidFractionMean)?,
-                metric(MetricName::BedHeight)?,
+                metric(MetricName::BedVoidFraction)?,
+                metric(MetricName::BedSurfaceHeight)?,
                 metric(MetricName::ParticleDiameter)?,
                 metric(MetricName::SuperficialVelocity)?,
                 rho,
