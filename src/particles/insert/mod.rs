@@ -21,6 +21,8 @@ pub mod rng;
 pub mod sizes;
 #[cfg(test)]
 mod test_scenes;
+#[cfg(test)]
+mod tests;
 
 pub use file::FILE_OVERLAP_TOLERANCE;
 pub use groups::insert_particles;
