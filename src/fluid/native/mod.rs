@@ -63,7 +63,7 @@ mod setup;
 mod step;
 
 use crate::fluid::boundary::Boundary;
-use crate::fluid::spec::Formulation;
+use crate::fluid::spec::{Convection, Formulation};
 pub use limits::TimeStepLimits;
 
 use self::faces::FaceSet;
@@ -87,6 +87,7 @@ pub struct NativeFluid {
     density: f64,
     viscosity: f64,
     formulation: Formulation,
+    convection: Convection,
     gravity: Vec3,
     boundaries: [[Boundary; 2]; 3],
     outlet_pressure: [[f64; 2]; 3],
