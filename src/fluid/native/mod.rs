@@ -19,8 +19,11 @@
 //!   and eps at cell centres. No checkerboarding and no Rhie-Chow term; the discrete
 //!   continuity d(eps)/dt + div(eps u) = 0 holds exactly up to the pressure tolerance, and a
 //!   fluid at rest in gravity stays at rest to round-off (c_p = c_g face by face, and the
-//!   initial pressure is hydrostatic). eps, K_e, K_e U_s and S at a face are the averages of
-//!   its two cells; cell-centred velocities for the coupling are the averages of the two faces.
+//!   initial pressure is hydrostatic). eps and S at a face are the averages of its two
+//!   cells; the drag is taken per half of the face's control volume at each half's own
+//!   packing (`momentum`), the cell-centred velocity for the coupling is the cell's
+//!   interstitial one from its faces' superficial velocities, and `drag_correction` says
+//!   what the halves took from the solids beyond the cells' drag (model A).
 //! - Time: implicit (backward) Euler in the momentum matrix; the drag K_e sits on the
 //!   diagonal, so K dt / rho >> 1 (dense beds of small particles) is stable and relaxes to
 //!   the Darcy velocity in one step.
@@ -52,12 +55,14 @@
 
 //!
 //! Rooms: [`setup`] (from the spec to the fields), [`step`] (one PISO step), [`limits`]
-//! (time-step limits, Courant number, the checks of the exchange), `faces`, `momentum` and
-//! `pressure` (the staggered faces, the momentum systems, the pressure solver).
+//! (time-step limits, Courant number, the checks of the exchange), `faces`, `momentum`,
+//! `pressure` and `drag_correction` (the staggered faces, the momentum systems, the pressure
+//! solver, the drag the faces' halves take beyond the cells').
 
 mod faces;
 pub mod limits;
 mod momentum;
+mod drag_correction;
 mod pressure;
 mod setup;
 mod step;
@@ -123,6 +128,9 @@ pub struct NativeFluid {
     pcg: PcgSolver,
     velocity: Vec<Vec3>,
     pressure_gradient: Vec<Vec3>,
+    /// What the face equations' drag took beyond the cells' drag (`drag_correction`), m/s;
+    /// empty for none.
+    drag_correction: Vec<Vec3>,
     time: f64,
     last_cfl: f64,
     seconds: [f64; 4],
@@ -153,6 +161,9 @@ impl FluidSide for NativeFluid {
     }
     fn pressure_gradient(&self) -> &[Vec3] {
         &self.pressure_gradient
+    }
+    fn drag_correction(&self) -> &[Vec3] {
+        &self.drag_correction
     }
     fn solid(&self) -> &[bool] {
         &self.solid

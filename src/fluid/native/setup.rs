@@ -248,6 +248,7 @@ impl NativeFluid {
             pcg: PcgSolver::new(n),
             velocity: vec![[0.0; 3]; n],
             pressure_gradient: vec![[0.0; 3]; n],
+            drag_correction: Vec::new(),
             time: 0.0,
             last_cfl: 0.0,
             seconds: [0.0; 4],
