@@ -533,6 +533,13 @@ fn fluidization_curve(overrides: &[String]) -> Curve {
 /// cell.
 fn assert_ergun_minimum_fluidization(c: &Curve) {
     let e = rel(c.u_mf, c.ergun);
+    eprintln!(
+        "U_mf {:.4} m/s, Ergun's at eps {:.4}: {:.4} m/s ({:+.2} %)",
+        c.u_mf,
+        c.eps_packed,
+        c.ergun,
+        100.0 * e
+    );
     assert!(
         e.abs() < 0.05,
         "U_mf {} m/s against Ergun's {} at eps {}: {:+.1} %",

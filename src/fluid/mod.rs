@@ -246,13 +246,13 @@ pub trait FluidSide {
     fn pressure(&self) -> &[f64];
     /// Pressure gradient at cell centres, Pa/m.
     fn pressure_gradient(&self) -> &[Vec3];
-    /// The velocity delta, m/s, whose drag K_c V_c delta the fluid's last step took from
-    /// each cell's solids beyond their drag K_c V_c (u_c - U_s) at the cell's velocity: empty
-    /// (none) unless the side's discretisation counts the drag on other control volumes than
-    /// the cells (the native staggered grid where the void fraction jumps, model A:
-    /// `fluid/native/drag_correction.rs`). The coupling adds k_p delta to the particles.
-    fn drag_correction(&self) -> &[Vec3] {
-        &[]
+    /// The pressure gradient the solids of each cell feel, Pa/m: the cell's own
+    /// ([`FluidSide::pressure_gradient`]) unless the side takes the drag on other control
+    /// volumes than the cells (the native staggered grid, model A:
+    /// `fluid/native/solids_gradient.rs`), where it is the gradient of the cell's own halves
+    /// of its faces' control volumes.
+    fn solids_pressure_gradient(&self) -> &[Vec3] {
+        self.pressure_gradient()
     }
     /// Cells marked solid.
     fn solid(&self) -> &[bool];

@@ -89,9 +89,6 @@ pub struct Coupler {
     uf: Vec<Vec3>,
     eps_p: Vec<f64>,
     gradp_p: Vec<Vec3>,
-    /// The fluid side's drag correction at each particle (`FluidSide::drag_correction`),
-    /// m/s; empty where the side has none.
-    drag_correction_p: Vec<Vec3>,
     /// The pressure gradient smoothed for the solids (with smoothing only), and a buffer.
     gradp_cells: Vec<Vec3>,
     component: Vec<f64>,
@@ -187,7 +184,6 @@ impl Coupler {
             uf: Vec::new(),
             eps_p: Vec::new(),
             gradp_p: Vec::new(),
-            drag_correction_p: Vec::new(),
             gradp_cells: Vec::new(),
             component: Vec::new(),
             k_p: Vec::new(),
@@ -279,21 +275,22 @@ impl Coupler {
             ),
         }
         gather(&self.eps, &self.solid.particle_cells, &mut self.eps_p);
-        // The pressure gradient the solids feel: with smoothing, the transposed smoothing of
-        // the fluid's, so that the particles' pressure-gradient forces add up to what the
-        // fluid's -eps grad p leaves to its (smoothed) solid volume; else the fluid's own.
-        // (Bodies read it only for the listed pressure-gradient force too.)
+        // The pressure gradient the solids feel (the fluid side's
+        // `solids_pressure_gradient`): with smoothing, the transposed smoothing of it, so that
+        // the particles' pressure-gradient forces add up to what the fluid's -eps grad p
+        // leaves to its (smoothed) solid volume; else the fluid side's own. (Bodies read it
+        // only for the listed pressure-gradient force too.)
         let smoothed = self.plan.smoothing_length > 0.0 && self.needs.pressure_gradient;
         if smoothed {
             self.smooth_pressure_gradient(
                 grid.as_ref().expect(NEEDS_THE_GRID),
-                fluid.pressure_gradient(),
+                fluid.solids_pressure_gradient(),
             );
         }
         let gradp: &[Vec3] = if smoothed {
             &self.gradp_cells
         } else {
-            fluid.pressure_gradient()
+            fluid.solids_pressure_gradient()
         };
         if self.needs.pressure_gradient {
             self.gradp_p.resize(n, [0.0; 3]);
@@ -339,23 +336,6 @@ impl Coupler {
                     exchange_other: &mut self.exchange_other,
                 },
             );
-        }
-        // What the fluid's last step took from the solids beyond their cells' drag (native
-        // staggered grid, model A): each particle gets its drag at its cells' delta, with
-        // the weights its drag coefficient is spread with, so the sums match.
-        let correction = fluid.drag_correction();
-        self.drag_correction_p.clear();
-        if self.plan.two_way && !correction.is_empty() {
-            let cells = match &self.bodies {
-                Some(b) => &b.exchange_cells,
-                None => &self.solid.particle_cells,
-            };
-            self.drag_correction_p.resize(n, [0.0; 3]);
-            gather(correction, cells, &mut self.drag_correction_p);
-            for i in 0..n {
-                let extra = vec3::scale(self.drag_correction_p[i], self.k_p[i]);
-                vec3::add_assign(&mut self.other[i], extra);
-            }
         }
         t = lap(&mut self.seconds[2], t);
 
@@ -409,23 +389,11 @@ impl Coupler {
             b.add_rotation_sources(grid.as_ref().expect(NEEDS_THE_GRID), s, &mut self.fields);
         }
         // What the fields put on the fluid against what the particles were given.
-        let mut on_fluid = force_on_cells(&volumes, &self.fields, fluid.velocity());
+        let on_fluid = force_on_cells(&volumes, &self.fields, fluid.velocity());
         let mut on_particles = [0.0; 3];
         for i in 0..n {
             let drag = vec3::scale(vec3::sub(self.uf[i], s.velocity[i]), self.k_p[i]);
             vec3::add_assign(&mut on_particles, vec3::add(drag, self.exchange_other[i]));
-        }
-        if !self.drag_correction_p.is_empty() {
-            // The fluid's share of the drag correction, K_c V_c delta_c (minus: on the
-            // fluid), against the particles' k_p delta_p.
-            for (c, delta) in fluid.drag_correction().iter().enumerate() {
-                let kv = self.fields.k_sl[c] * volumes.volume(c);
-                vec3::add_assign(&mut on_fluid, vec3::scale(*delta, -kv));
-            }
-            for i in 0..n {
-                let extra = vec3::scale(self.drag_correction_p[i], self.k_p[i]);
-                vec3::add_assign(&mut on_particles, extra);
-            }
         }
         self.last_exchange_imbalance = crate::stability::exchange_imbalance(on_fluid, on_particles);
         t = lap(&mut self.seconds[3], t);

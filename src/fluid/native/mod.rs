@@ -22,8 +22,8 @@
 //!   initial pressure is hydrostatic). eps and S at a face are the averages of its two
 //!   cells; the drag is taken per half of the face's control volume at each half's own
 //!   packing (`momentum`), the cell-centred velocity for the coupling is the cell's
-//!   interstitial one from its faces' superficial velocities, and `drag_correction` says
-//!   what the halves took from the solids beyond the cells' drag (model A).
+//!   interstitial one from its faces' superficial velocities, and the solids feel the
+//!   gradient of their cell's halves (`solids_gradient`, model A).
 //! - Time: implicit (backward) Euler in the momentum matrix; the drag K_e sits on the
 //!   diagonal, so K dt / rho >> 1 (dense beds of small particles) is stable and relaxes to
 //!   the Darcy velocity in one step.
@@ -56,15 +56,15 @@
 //!
 //! Rooms: [`setup`] (from the spec to the fields), [`step`] (one PISO step), [`limits`]
 //! (time-step limits, Courant number, the checks of the exchange), `faces`, `momentum`,
-//! `pressure` and `drag_correction` (the staggered faces, the momentum systems, the pressure
-//! solver, the drag the faces' halves take beyond the cells').
+//! `pressure` and `solids_gradient` (the staggered faces, the momentum systems, the pressure
+//! solver, the gradient the solids of a cell feel).
 
 mod faces;
 pub mod limits;
 mod momentum;
-mod drag_correction;
 mod pressure;
 mod setup;
+mod solids_gradient;
 mod step;
 
 use crate::fluid::boundary::Boundary;
@@ -128,9 +128,11 @@ pub struct NativeFluid {
     pcg: PcgSolver,
     velocity: Vec<Vec3>,
     pressure_gradient: Vec<Vec3>,
-    /// What the face equations' drag took beyond the cells' drag (`drag_correction`), m/s;
-    /// empty for none.
-    drag_correction: Vec<Vec3>,
+    /// The pressure gradient the solids feel (`solids_gradient`), Pa/m; empty where it is
+    /// the cell's.
+    solids_pressure_gradient: Vec<Vec3>,
+    /// The open share of each cell (`FluidSpec::open_fraction`; empty: all open), 1.
+    open_fraction: Vec<f64>,
     time: f64,
     last_cfl: f64,
     seconds: [f64; 4],
@@ -162,8 +164,12 @@ impl FluidSide for NativeFluid {
     fn pressure_gradient(&self) -> &[Vec3] {
         &self.pressure_gradient
     }
-    fn drag_correction(&self) -> &[Vec3] {
-        &self.drag_correction
+    fn solids_pressure_gradient(&self) -> &[Vec3] {
+        if self.solids_pressure_gradient.is_empty() {
+            &self.pressure_gradient
+        } else {
+            &self.solids_pressure_gradient
+        }
     }
     fn solid(&self) -> &[bool] {
         &self.solid

@@ -390,7 +390,7 @@ impl NativeFluid {
             });
         }
         self.update_cell_fields(Some(ex.void_fraction));
-        self.update_drag_correction(ex);
+        self.update_solids_pressure_gradient(ex);
         let (cfl, worst) = self.courant(dt);
         if cfl > self.max_cfl {
             return Err(FluidError::CflExceeded {
