@@ -529,7 +529,7 @@ fn fluidization_curve(overrides: &[String]) -> Curve {
 /// over a 21 mm bed). 5 %: Ergun's U_mf moves about 9 % per 0.01 of void fraction, and the
 /// packed bed's own void fraction is read to a few thousandths (its loose floor and top
 /// layers); the fit and the plateau add under 1 %. Measured +0.6 % (1.2 mm beads) and
-/// -0.5 % (2 mm); before the drag per half face (docs/models.md) +6 %, from the bed's top
+/// -1.1 % (2 mm); before the drag per half face (docs/models.md) +6 %, from the bed's top
 /// cell.
 fn assert_ergun_minimum_fluidization(c: &Curve) {
     let e = rel(c.u_mf, c.ergun);
@@ -559,8 +559,8 @@ fn fluidization_curve_gives_the_minimum_fluidization_velocity() {
     // standard deviation of about 34 % (Wen & Yu 1966, AIChE J. 12, 610; as quoted by
     // Kunii & Levenspiel 1991), and the correlations of the same form disagree by 25 % at
     // this Archimedes number (Wen & Yu 0.339, Grace 0.378, Chitester et al. 0.424 m/s).
-    // Measured +10.1 %, between Grace's and Chitester's: Ergun's at the poured bed's void
-    // fraction (0.406).
+    // Measured +9.4 %, between Grace's and Chitester's: Ergun's at the poured bed's void
+    // fraction (0.405).
     let e = rel(c.u_mf, c.wen_yu);
     assert!(
         e.abs() < 0.20,

@@ -1,18 +1,16 @@
 //! The triplet pipe (`cases/triplets_pipe.toml`) with the friction of the experiment
-//! (particle-particle 0.5, particle-wall 0.9, rho_p = 2760 kg/m3): what locks the bed.
+//! (particle-particle 0.5, particle-wall 0.9, rho_p = 2760 kg/m3): what can lock the bed,
+//! and its momentum balance.
 //!
 //! A cohesionless bed in a straight pipe pushed up by a body force f that is uniform has
 //! no static state: Janssen's slice balance dsigma/dz = f - (4 mu_w K / D) sigma with a
 //! free top (sigma(H) = 0) gives sigma < 0 below the top, a tension no contact carries, so
 //! the bed must move whatever the wall friction. It can lock only when its top gets less
 //! push than its weight (a lid): then the stress grows downward as
-//! exp(4 mu_w K z / D) and the wall holds any push below the lid. The void-fraction
-//! smoothing of the case (5 mm over cells one sphere wide) makes such a lid: it spreads the
-//! top of the packed bed over the empty cells above, and the fluid pushes the top layers
-//! with 0.6-0.7 of their buoyant weight, the packed middle with 1.6-2.6 times it; the
-//! experiment's wall friction 0.9 makes the Janssen amplification large enough. Without
-//! the smoothing the bed fluidizes: docs/bodies-and-clumps.md, "The triplet pipe with the
-//! experiment's friction".
+//! exp(4 mu_w K z / D) and the wall holds any push below the lid; the experiment's wall
+//! friction 0.9 makes that amplification large. Whether the coupled bed forms such a lid
+//! depends on the seed (docs/bodies-and-clumps.md, "The triplet pipe with the experiment's
+//! friction"); its momentum balances either way.
 
 use fluidize::output::checkpoint::Checkpoint;
 use fluidize::particles::native::NativeDem;
@@ -98,10 +96,10 @@ fn a_uniform_push_does_not_lock_the_bed() {
     );
 }
 
-/// The bed's metrics with the fluid, the experiment's coefficients, 3 s (the inlet ramped
-/// over the first second; with the shipped smoothing the bed locks by t = 1.4 s, so the
-/// window t = 1.5-3 s sees it locked) and the given smoothing length, m.
-fn coupled(smoothing_length: f64) -> std::collections::BTreeMap<String, f64> {
+/// The bed's momentum balance with the fluid, the experiment's coefficients, 3 s (the inlet
+/// ramped over the first second, averages over t = 1.5-3 s) and the given smoothing
+/// length, m: (pressure drop + wall support - buoyant weight, buoyant weight), Pa.
+fn balance(smoothing_length: f64) -> (f64, f64) {
     let l = format!("coupling.smoothing_length={smoothing_length}");
     let plan = plan(&["scene.duration=3.0", &l]);
     let dir = tempfile::tempdir().expect("temporary directory");
@@ -126,60 +124,31 @@ fn coupled(smoothing_length: f64) -> std::collections::BTreeMap<String, f64> {
         m["plug_count_mean"],
         m["plug_length_mean"]
     );
-    // The bed's momentum balance (pressure drop + wall support = buoyant weight) within 1 %,
-    // as in tests/clumps.rs (seed spread 0.8 Pa of 589 Pa; measured here -1.7 and +0.1 Pa).
-    let balance = dp + walls - weight;
-    assert!(
-        balance.abs() < 0.01 * weight,
-        "pressure drop {dp} Pa + walls {walls} Pa - weight {weight} Pa = {balance} Pa"
-    );
-    m.into_iter().collect()
+    (dp + walls - weight, weight)
 }
 
-/// The experiment's friction locks the bed with the shipped smoothing (5 mm, a Gaussian
-/// of 7 mm over cells one sphere wide) and not without it: the smoothing spreads the top of
-/// the packed bed over the empty cells above, so the fluid pushes its top layers with
-/// 0.6-0.7 of their buoyant weight and its packed middle with 1.6-2.6 times it (a lid, see
-/// the module doc). Measured over 3 s, W = 609.7 Pa the buoyant weight per flow area: with
-/// 5 mm the walls push down with 407 Pa (pressure drop 1.67 W) and the bed height's
-/// standard deviation is 3.3e-5 m (2e-8 m over 4 s; 8 of 8 runs at 5 mm lock, whatever
-/// the seed, drag law, stiffness or member overlap); without smoothing the walls take
-/// 86 Pa (0.14 W: the last of the expansion and the moving plugs rubbing on the wall; over
-/// 4 s 28 Pa, and 20 Pa for seed 10007) and the height varies by 4.4 mm. Asserted, far from
-/// both: locked, the walls push down with more than a fifth of the weight and the height's
-/// standard deviation is under a tenth of a member diameter (0.48 mm); fluidized, the walls
-/// take under a quarter of the weight and the height varies by over 1 mm (the shipped case:
-/// 4-5 mm). At 2.5 mm the lock depends on the seed (seed 7 fluidizes, 10007 locks), so it
-/// is not tested. Two tests, so that the harness runs them side by side.
+/// With the experiment's friction the bed's momentum balances, with the shipped smoothing
+/// (5 mm over cells one sphere wide) and without it: pressure drop + wall support = buoyant
+/// weight within 1 %, as in tests/clumps.rs (the shipped case's seed spread 1 Pa). Without smoothing the void fraction jumps
+/// from cell to cell, and the drag per half face took from the fluid what the particles did
+/// not get until they felt their own halves' gradient (fluid/native/solids_gradient.rs):
+/// +54 Pa of W = 609.7 Pa (9 %). Measured over 4 s, seeds 7, 10007, 10009: -0.5, +0.8,
+/// +2.7 Pa with smoothing, +1.5, +1.9, +2.1 Pa without. Whether the bed locks depends on
+/// the seed in both (walls -257, +2, -451 Pa with smoothing; -684, -5, -12 Pa without), so
+/// that is not asserted (docs/bodies-and-clumps.md). Two tests, so that the harness runs
+/// them side by side.
 #[test]
-fn with_the_shipped_smoothing_the_experiments_friction_locks_the_bed() {
-    let locked = coupled(0.005);
-    let weight = locked["buoyant_weight_per_area"];
+fn with_the_shipped_smoothing_the_experiments_bed_balances_its_momentum() {
+    let (b, w) = balance(0.005);
     assert!(
-        locked["wall_support_per_area"] < -0.2 * weight,
-        "smoothing 5 mm: walls {} Pa, the bed is not held down",
-        locked["wall_support_per_area"]
-    );
-    assert!(
-        locked["bed_height_std"] < 0.00048,
-        "smoothing 5 mm: bed height std {} m, the bed moves",
-        locked["bed_height_std"]
+        b.abs() < 0.01 * w,
+        "smoothing 5 mm: balance {b} Pa of {w} Pa"
     );
 }
 
-/// The other half of the above: without smoothing no lid forms.
+/// The other half of the above: without smoothing.
 #[test]
-fn without_the_smoothing_the_experiments_friction_fluidizes_the_bed() {
-    let free = coupled(0.0);
-    let weight = free["buoyant_weight_per_area"];
-    assert!(
-        free["wall_support_per_area"] > -0.25 * weight,
-        "no smoothing: walls {} Pa, the bed is held",
-        free["wall_support_per_area"]
-    );
-    assert!(
-        free["bed_height_std"] > 0.001,
-        "no smoothing: bed height std {} m, the bed does not move",
-        free["bed_height_std"]
-    );
+fn without_the_smoothing_the_experiments_bed_balances_its_momentum() {
+    let (b, w) = balance(0.0);
+    assert!(b.abs() < 0.01 * w, "no smoothing: balance {b} Pa of {w} Pa");
 }
