@@ -443,7 +443,7 @@ fn triplet_bed_in_the_pipe_fluidizes() {
     // area) + walls (floor and pipe, `wall_support_per_area`) = buoyant weight. What is
     // left is the bed's momentum change over the window and the sampling of the wall force
     // (one DEM step per CFD step), each under 1 Pa: over 8 seeds the balance is
-    // -1.0 +- 1.0 Pa of 589 Pa (+0.6 Pa here), so 1 % of the weight allows 6 of its
+    // -0.6 +- 0.8 Pa of 589 Pa (-0.2 Pa here), so 1 % of the weight allows 7 of its
     // standard deviations. It fails without the transposed smoothing of the pressure
     // gradient the particles see (-19 Pa, -3.3 %: the fluid's -eps grad p and the
     // particles' -V grad p then disagree about where the smoothed solid is).
