@@ -246,6 +246,14 @@ pub trait FluidSide {
     fn pressure(&self) -> &[f64];
     /// Pressure gradient at cell centres, Pa/m.
     fn pressure_gradient(&self) -> &[Vec3];
+    /// The pressure gradient the solids of each cell feel, Pa/m: the cell's own
+    /// ([`FluidSide::pressure_gradient`]) unless the side takes the drag on other control
+    /// volumes than the cells (the native staggered grid, model A:
+    /// `fluid/native/solids_gradient.rs`), where it is the gradient of the cell's own halves
+    /// of its faces' control volumes.
+    fn solids_pressure_gradient(&self) -> &[Vec3] {
+        self.pressure_gradient()
+    }
     /// Cells marked solid.
     fn solid(&self) -> &[bool];
     /// Simulated time, s.

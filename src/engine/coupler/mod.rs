@@ -275,21 +275,22 @@ impl Coupler {
             ),
         }
         gather(&self.eps, &self.solid.particle_cells, &mut self.eps_p);
-        // The pressure gradient the solids feel: with smoothing, the transposed smoothing of
-        // the fluid's, so that the particles' pressure-gradient forces add up to what the
-        // fluid's -eps grad p leaves to its (smoothed) solid volume; else the fluid's own.
-        // (Bodies read it only for the listed pressure-gradient force too.)
+        // The pressure gradient the solids feel (the fluid side's
+        // `solids_pressure_gradient`): with smoothing, the transposed smoothing of it, so that
+        // the particles' pressure-gradient forces add up to what the fluid's -eps grad p
+        // leaves to its (smoothed) solid volume; else the fluid side's own. (Bodies read it
+        // only for the listed pressure-gradient force too.)
         let smoothed = self.plan.smoothing_length > 0.0 && self.needs.pressure_gradient;
         if smoothed {
             self.smooth_pressure_gradient(
                 grid.as_ref().expect(NEEDS_THE_GRID),
-                fluid.pressure_gradient(),
+                fluid.solids_pressure_gradient(),
             );
         }
         let gradp: &[Vec3] = if smoothed {
             &self.gradp_cells
         } else {
-            fluid.pressure_gradient()
+            fluid.solids_pressure_gradient()
         };
         if self.needs.pressure_gradient {
             self.gradp_p.resize(n, [0.0; 3]);

@@ -19,8 +19,11 @@
 //!   and eps at cell centres. No checkerboarding and no Rhie-Chow term; the discrete
 //!   continuity d(eps)/dt + div(eps u) = 0 holds exactly up to the pressure tolerance, and a
 //!   fluid at rest in gravity stays at rest to round-off (c_p = c_g face by face, and the
-//!   initial pressure is hydrostatic). eps, K_e, K_e U_s and S at a face are the averages of
-//!   its two cells; cell-centred velocities for the coupling are the averages of the two faces.
+//!   initial pressure is hydrostatic). eps and S at a face are the averages of its two
+//!   cells; the drag is taken per half of the face's control volume at each half's own
+//!   packing (`momentum`), the cell-centred velocity for the coupling is the cell's
+//!   interstitial one from its faces' superficial velocities, and the solids feel the
+//!   gradient of their cell's halves (`solids_gradient`, model A).
 //! - Time: implicit (backward) Euler in the momentum matrix; the drag K_e sits on the
 //!   diagonal, so K dt / rho >> 1 (dense beds of small particles) is stable and relaxes to
 //!   the Darcy velocity in one step.
@@ -52,14 +55,16 @@
 
 //!
 //! Rooms: [`setup`] (from the spec to the fields), [`step`] (one PISO step), [`limits`]
-//! (time-step limits, Courant number, the checks of the exchange), `faces`, `momentum` and
-//! `pressure` (the staggered faces, the momentum systems, the pressure solver).
+//! (time-step limits, Courant number, the checks of the exchange), `faces`, `momentum`,
+//! `pressure` and `solids_gradient` (the staggered faces, the momentum systems, the pressure
+//! solver, the gradient the solids of a cell feel).
 
 mod faces;
 pub mod limits;
 mod momentum;
 mod pressure;
 mod setup;
+mod solids_gradient;
 mod step;
 
 use crate::fluid::boundary::Boundary;
@@ -123,6 +128,11 @@ pub struct NativeFluid {
     pcg: PcgSolver,
     velocity: Vec<Vec3>,
     pressure_gradient: Vec<Vec3>,
+    /// The pressure gradient the solids feel (`solids_gradient`), Pa/m; empty where it is
+    /// the cell's.
+    solids_pressure_gradient: Vec<Vec3>,
+    /// The open share of each cell (`FluidSpec::open_fraction`; empty: all open), 1.
+    open_fraction: Vec<f64>,
     time: f64,
     last_cfl: f64,
     seconds: [f64; 4],
@@ -153,6 +163,13 @@ impl FluidSide for NativeFluid {
     }
     fn pressure_gradient(&self) -> &[Vec3] {
         &self.pressure_gradient
+    }
+    fn solids_pressure_gradient(&self) -> &[Vec3] {
+        if self.solids_pressure_gradient.is_empty() {
+            &self.pressure_gradient
+        } else {
+            &self.solids_pressure_gradient
+        }
     }
     fn solid(&self) -> &[bool] {
         &self.solid

@@ -248,6 +248,8 @@ impl NativeFluid {
             pcg: PcgSolver::new(n),
             velocity: vec![[0.0; 3]; n],
             pressure_gradient: vec![[0.0; 3]; n],
+            solids_pressure_gradient: Vec::new(),
+            open_fraction,
             time: 0.0,
             last_cfl: 0.0,
             seconds: [0.0; 4],
@@ -256,7 +258,7 @@ impl NativeFluid {
             boundaries,
             grid,
         };
-        fluid.update_cell_fields();
+        fluid.update_cell_fields(None);
         fluid.last_cfl = fluid.courant(1.0).0;
         Ok(fluid)
     }
