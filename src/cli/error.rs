@@ -33,6 +33,19 @@ pub enum CliError {
         case: PathBuf,
         source: Box<RunError>,
     },
+    /// A signal stopped the run at a step boundary; what it wrote is kept. Exit code 130.
+    #[error(
+        "running {}: interrupted by a signal at t = {time:e} s; {} (status \"interrupted\"){}",
+        case.display(),
+        out.join(crate::engine::SUMMARY_FILE).display(),
+        if *checkpoint { format!(" and {} written: continue with --restart", out.join(crate::engine::CHECKPOINT_FILE).display()) } else { " written (no checkpoint: this run's sides write none)".to_string() }
+    )]
+    Interrupted {
+        case: PathBuf,
+        out: PathBuf,
+        time: f64,
+        checkpoint: bool,
+    },
     /// `fluidize bench`. Exit code of the benchmark's error.
     #[error("bench {}: {}", case.display(), chain(source))]
     Bench {
@@ -108,6 +121,7 @@ impl CliError {
                 CompareError::Write { .. } => 1,
             },
             CliError::FluidBench { .. } => 1,
+            CliError::Interrupted { .. } => crate::engine::interrupt::SECOND_SIGNAL_EXIT,
             CliError::Bench { source, .. } => source.exit_code(),
             CliError::Study { source, .. } => source.exit_code(),
             CliError::ExportLiggghts { source, .. } => match source.as_ref() {

@@ -22,7 +22,8 @@ pub struct RunArgs {
     /// Continue a run from its checkpoint (DIR/checkpoint.bin of an earlier run).
     #[arg(long, value_name = "CHECKPOINT")]
     restart: Option<PathBuf>,
-    /// Stop after this many DEM steps (writing a checkpoint), e.g. to restart later.
+    /// Stop after this many DEM steps (writing a checkpoint), e.g. to restart later; with a
+    /// fluid, at the first CFD step boundary at or after them.
     #[arg(long, value_name = "STEPS")]
     stop_after: Option<u64>,
     /// Particle side: `native`, `liggghts` (LIGGGHTS 3.8 in-process) or `liggghts-files`
@@ -66,10 +67,20 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
         particles,
         fluid,
     };
+    // Without the handlers a signal ends the process at once, as before.
+    let _ = engine::interrupt::install();
     let summary = engine::run(&plan, &opts).map_err(|source| CliError::Run {
-        case: args.case,
+        case: args.case.clone(),
         source: Box::new(source),
     })?;
+    if summary.status == "interrupted" {
+        return Err(CliError::Interrupted {
+            case: args.case,
+            checkpoint: out_dir.join(engine::CHECKPOINT_FILE).exists(),
+            out: out_dir,
+            time: summary.sim_time_s,
+        });
+    }
     if !args.quiet {
         eprintln!(
             "{}: {} DEM steps, {:.3} s simulated in {:.2} s wall; {}",

@@ -10,6 +10,8 @@
 //! `bed_height_std`, `plug_count_mean`, `plug_length_mean` (over all plugs of all samples;
 //! NaN when there was none).
 
+use crate::output::checkpoint::Checkpoint;
+use crate::output::OutputError;
 use crate::particles::ParticleState;
 use crate::plan::{Plan, WallGeometry};
 use std::f64::consts::PI;
@@ -101,6 +103,21 @@ impl BedStats {
 
     /// Samples the state: returns the row of `bed.csv` (without the time); `average` says
     /// whether the sample counts for the metrics.
+    /// Saves the samples so far into `cp` (a coupled run's checkpoint).
+    pub fn save(&self, cp: &mut Checkpoint) {
+        cp.put_f64("bed.heights", &self.heights);
+        cp.put_f64("bed.plugs", &self.plugs);
+        cp.put_u64("bed.samples", &[self.samples]);
+    }
+
+    /// Restores what [`BedStats::save`] wrote.
+    pub fn restore(&mut self, cp: &Checkpoint) -> Result<(), OutputError> {
+        self.heights = cp.get_f64("bed.heights")?.to_vec();
+        self.plugs = cp.get_f64("bed.plugs")?.to_vec();
+        self.samples = cp.get_u64("bed.samples")?.first().copied().unwrap_or(0);
+        Ok(())
+    }
+
     pub fn sample(&mut self, s: &ParticleState, average: bool) -> [f64; 3] {
         let (h, plugs) = measure(s, self.floor, self.top, self.area);
         let mean = if plugs.is_empty() {

@@ -9,6 +9,8 @@
 use crate::engine::coupler::Coupler;
 use crate::fluid::{FluidCells, FluidSide};
 use crate::grid::Grid;
+use crate::output::checkpoint::Checkpoint;
+use crate::output::OutputError;
 use crate::particles::ParticleState;
 use crate::plan::Plan;
 use crate::scene::MetricName;
@@ -103,6 +105,61 @@ impl FluidAverages {
             gravity_unit: vec3::normalize(plan.gravity),
             ..FluidAverages::default()
         }
+    }
+
+    /// Saves the sums so far into `cp` (a coupled run's checkpoint).
+    pub fn save(&self, cp: &mut Checkpoint) {
+        cp.put_f64("averages.pressure_drops", &self.pressure_drops);
+        cp.put_f64(
+            "averages.sums",
+            &[
+                self.dp_sum,
+                self.wall_up_sum,
+                self.body_height_sum,
+                self.body_force_sum,
+            ],
+        );
+        cp.put_u64(
+            "averages.counts",
+            &[
+                self.wall_up_count,
+                self.body_height_count,
+                self.body_force_count,
+            ],
+        );
+        let (t, v): (Vec<f64>, Vec<f64>) = self.body_velocity.iter().copied().unzip();
+        cp.put_f64("averages.body_time", &t);
+        cp.put_f64("averages.body_velocity", &v);
+    }
+
+    /// Restores what [`FluidAverages::save`] wrote (the window is the plan's).
+    pub fn restore(&mut self, cp: &Checkpoint) -> Result<(), OutputError> {
+        self.pressure_drops = cp.get_f64("averages.pressure_drops")?.to_vec();
+        let sums = cp.get_f64("averages.sums")?;
+        let counts = cp.get_u64("averages.counts")?;
+        let (t, v) = (
+            cp.get_f64("averages.body_time")?,
+            cp.get_f64("averages.body_velocity")?,
+        );
+        if sums.len() != 4 || counts.len() != 3 || t.len() != v.len() {
+            return Err(OutputError::BadCheckpoint {
+                path: "checkpoint".into(),
+                reason: "averages.*: sections of the wrong lengths".into(),
+            });
+        }
+        [
+            self.dp_sum,
+            self.wall_up_sum,
+            self.body_height_sum,
+            self.body_force_sum,
+        ] = [sums[0], sums[1], sums[2], sums[3]];
+        [
+            self.wall_up_count,
+            self.body_height_count,
+            self.body_force_count,
+        ] = [counts[0], counts[1], counts[2]];
+        self.body_velocity = t.iter().copied().zip(v.iter().copied()).collect();
+        Ok(())
     }
 
     /// Whether CFD step `step` (0-based) is in the averaging window.

@@ -11,8 +11,10 @@ pub mod body_coupling;
 mod coupler;
 pub mod failure;
 pub mod fluid_metrics;
+pub mod interrupt;
 mod records;
 mod report;
+pub mod restart;
 mod run_loop;
 mod sides;
 

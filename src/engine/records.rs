@@ -1,20 +1,19 @@
 //! What a run writes as it goes: the rows of `timeseries.csv` (without and with a fluid), the
-//! VTK frames of the particles and the fluid with their ParaView collections, the native
-//! DEM's restartable checkpoint, and the state kept at each sample for the checkpoint of a
-//! run that fails.
+//! VTK frames of the particles and the fluid with their ParaView collections, and the state
+//! kept at each sample for the checkpoint of a run that fails (the restartable checkpoint is
+//! the run loop's, `run_loop/checkpoint.rs`).
 
 use crate::engine::failure;
 use crate::engine::sides::Dem;
-use crate::engine::{io, RunError, CHECKPOINT_FILE};
+use crate::engine::{io, RunError};
 use crate::fluid::{FluidSide, FluidStepReport};
-use crate::metrics::{kinetic_energy, Observer};
+use crate::metrics::kinetic_energy;
 use crate::output::checkpoint::Checkpoint;
 use crate::output::csv::TimeSeries;
 use crate::output::vtk::{write_fluid_vti, write_particles_vtp, CellField, PvdCollection};
-use crate::particles::native::NativeDem;
 use crate::particles::ParticleSide;
 use crate::vec3;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// A ParaView collection `out/FILE` with its frames in `out/vtk/`, when `enabled`.
 pub fn vtk_collection(
@@ -180,47 +179,19 @@ pub fn fluid_frame(
     Ok(())
 }
 
-/// The native DEM's restartable checkpoint with the observer, `out/checkpoint.bin`.
-pub fn write_checkpoint(dem: &NativeDem, observer: &Observer, out: &Path) -> Result<(), RunError> {
-    native_checkpoint(dem, observer, &out.join(CHECKPOINT_FILE))?
-        .write(&out.join(CHECKPOINT_FILE))?;
-    Ok(())
-}
-
-fn native_checkpoint(
-    dem: &NativeDem,
-    observer: &Observer,
-    path: &Path,
-) -> Result<Checkpoint, RunError> {
-    let mut cp = Checkpoint::new();
-    dem.save(&mut cp);
-    let json = serde_json::to_value(observer).map_err(|e| RunError::Restart {
-        path: path.to_path_buf(),
-        reason: e.to_string(),
-    })?;
-    cp.put_json("engine.observer", &json);
-    Ok(cp)
-}
-
 /// The state kept at a sample for the checkpoint written if the run fails later, with its
-/// time: without a fluid, the native DEM's restartable checkpoint (with the observer) or any
-/// side's particle arrays; with a fluid, the particles, the fluid's fields and the void
-/// fraction, for inspection.
+/// time (a side without a restartable checkpoint): without a fluid, the side's particle
+/// arrays; with a fluid, the particles, the fluid's fields and the void fraction, for
+/// inspection.
 pub fn good_state(
     dem: Option<&Dem>,
     fluid: Option<(&dyn FluidSide, Option<&[f64]>)>,
-    observer: &Observer,
 ) -> Result<(Checkpoint, f64), RunError> {
     let mut cp = Checkpoint::new();
     let Some((fluid, void_fraction)) = fluid else {
         let dem = dem.expect("a run without a fluid has particles");
         let t = dem.side().time();
-        match dem {
-            Dem::Native(native) => {
-                cp = native_checkpoint(native, observer, &PathBuf::from(CHECKPOINT_FILE))?
-            }
-            _ => failure::put_state(&mut cp, dem.side().state(), t),
-        }
+        failure::put_state(&mut cp, dem.side().state(), t);
         return Ok((cp, t));
     };
     if let Some(d) = dem {

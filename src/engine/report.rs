@@ -61,6 +61,8 @@ pub struct Ending<'a> {
     pub warnings: Vec<String>,
     pub failure: Option<Failure>,
     pub checks: RunChecks,
+    /// `completed`, `stopped` (`--stop-after`), `interrupted` (a signal) or `failed`.
+    pub status: &'static str,
 }
 
 /// The run's summary.
@@ -127,12 +129,7 @@ pub fn summary(e: Ending) -> Summary {
         warnings: e.warnings,
         removed_particles: e.dem.map_or(0, |d| d.side().removed()),
         exchange: e.dem.map(|d| exchange_cost(d.side())).unwrap_or_default(),
-        status: if e.failure.is_some() {
-            "failed"
-        } else {
-            "completed"
-        }
-        .into(),
+        status: e.status.into(),
         failure: e.failure,
         checks: e.checks,
     }

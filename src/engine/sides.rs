@@ -71,15 +71,60 @@ impl Dem {
     }
 }
 
+/// Why a run of `plan` on the sides of `opts` cannot write a checkpoint it restarts from
+/// exactly (None: it can). The native DEM and the native fluid save their complete state;
+/// an external side keeps its state in its own process, and the coupling's memory of large
+/// bodies and of a frozen bed is not saved in this version.
+pub fn not_restartable(plan: &Plan, opts: &RunOptions) -> Option<String> {
+    let has_particles = plan.fluid.is_none() || !plan.initial.is_empty();
+    if has_particles && opts.particles != ParticleBackend::Native {
+        return Some(format!(
+            "checkpoints are written by the native particle side only; --particles {} keeps its state in LIGGGHTS (its own restart files are not read back in this version)",
+            opts.particles.name()
+        ));
+    }
+    let fplan = plan.fluid.as_ref()?;
+    if opts.fluid != FluidBackend::Native || fplan.openfoam_case.is_some() {
+        return Some(
+            "a run with --fluid openfoam writes no checkpoint: the solver's state (its fields, its PISO history) lives in its own process; OpenFOAM's time directories in OUT/openfoam/ hold its fields, which a new run would start from, not continue exactly".into(),
+        );
+    }
+    if !plan.bodies.is_empty() {
+        return Some(
+            "a scene with [[bodies]]: the coupling's memory of the large bodies is not saved in checkpoints in this version".into(),
+        );
+    }
+    if plan.frozen {
+        return Some(
+            "a scene whose particles never move (a frozen bed): its void fraction is spread once, at the start, and is not saved in checkpoints in this version".into(),
+        );
+    }
+    None
+}
+
 /// What the options cannot do with this plan, refused before any work starts.
 pub fn check(plan: &Plan, opts: &RunOptions) -> Result<(), RunError> {
-    if let Some(fplan) = &plan.fluid {
+    if let Some(why) = not_restartable(plan, opts) {
         if let Some(path) = &opts.restart {
             return Err(RunError::Restart {
                 path: path.clone(),
-                reason: "restarting a run with a fluid is not supported in this version (only DEM-only runs write checkpoints)".into(),
+                reason: format!("cannot restart: {why}"),
             });
         }
+        if let Some(k) = opts.stop_after_steps {
+            return Err(RunError::Unsupported(format!(
+                "--stop-after {k}: a run stopped early is continued from its checkpoint, and {why}"
+            )));
+        }
+    }
+    if let (Some(k), Some(fplan)) = (opts.stop_after_steps, &plan.fluid) {
+        if fplan.dem_steps_per_cfd == 0 {
+            return Err(RunError::Unsupported(format!(
+                "--stop-after {k} counts DEM steps, and this scene's particles do not move (no DEM steps); let it run to scene.duration"
+            )));
+        }
+    }
+    if let Some(fplan) = &plan.fluid {
         if let Some(case) = &fplan.openfoam_case {
             if opts.fluid != FluidBackend::OpenFoam {
                 return Err(RunError::Unsupported(format!(
@@ -98,22 +143,22 @@ pub fn check(plan: &Plan, opts: &RunOptions) -> Result<(), RunError> {
                 ));
             }
         }
-        return Ok(());
-    }
-    if opts.particles != ParticleBackend::Native {
-        let side = opts.particles.name();
-        if opts.restart.is_some() {
-            return Err(RunError::Unsupported(format!(
-                "--restart: checkpoints are written by the native particle side only; --particles {side} cannot continue a run"
-            )));
-        }
-        if opts.stop_after_steps.is_some() {
-            return Err(RunError::Unsupported(format!(
-                "--stop-after: a run stopped early is continued from its checkpoint, which --particles {side} does not write"
-            )));
-        }
     }
     Ok(())
+}
+
+/// Where a run stops (`--stop-after K` DEM steps), in the loop's intervals: without a fluid
+/// the DEM step K; with one, the first CFD step boundary at or after K DEM steps. Never past
+/// the run's `total` intervals.
+pub fn stop_at(plan: &Plan, opts: &RunOptions, total: u64) -> u64 {
+    let Some(k) = opts.stop_after_steps else {
+        return total;
+    };
+    match &plan.fluid {
+        Some(f) if f.dem_steps_per_cfd > 0 => k.div_ceil(f.dem_steps_per_cfd).min(total),
+        Some(_) => total,
+        None => k.min(total),
+    }
 }
 
 /// The fluid side of a scene with a fluid ([`check`]ed): the native solver or OpenFOAM on

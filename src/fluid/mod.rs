@@ -8,6 +8,7 @@ pub mod boundary;
 pub mod native;
 pub mod spec;
 
+use crate::output::checkpoint::Checkpoint;
 use crate::grid::{CellIndex, Grid};
 use crate::vec3::Vec3;
 
@@ -258,5 +259,17 @@ pub trait FluidSide {
     /// Ends the run cleanly (an external solver writes its last fields and stops).
     fn finish(&mut self) -> Result<(), FluidError> {
         Ok(())
+    }
+    /// Saves the side's complete state for a bit-exact restart into `cp`; false when the
+    /// side cannot (an external solver keeps its state in its own process).
+    fn save(&self, _cp: &mut Checkpoint) -> bool {
+        false
+    }
+    /// Restores the state [`FluidSide::save`] wrote (same scene and plan).
+    fn restore(&mut self, _cp: &Checkpoint) -> Result<(), FluidError> {
+        Err(FluidError::External {
+            side: "fluid",
+            message: "this fluid side cannot restart from a checkpoint".into(),
+        })
     }
 }

@@ -6,7 +6,8 @@
 //!
 //! ```text
 //! magic        8 bytes  b"FLDZCKPT"
-//! version      u32      FORMAT_VERSION (1 was the hand-written layout of before)
+//! version      u32      FORMAT_VERSION (1 was the hand-written layout of before; 2 had no
+//!                       fingerprint of the plan, `engine::restart`)
 //! body length  u64      bytes of the body
 //! body                  postcard of the sections, a map by name (sorted) of
 //!                       F64(Vec<f64>) | U64(Vec<u64>) | Json(compact JSON text)
@@ -32,7 +33,7 @@ use crate::vec3::Vec3;
 /// Magic bytes at the start of every checkpoint.
 pub const MAGIC: &[u8; 8] = b"FLDZCKPT";
 /// The format version this build writes and the only one it reads.
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
 
 /// magic + version + body length.
 const HEADER_LEN: usize = 8 + 4 + 8;

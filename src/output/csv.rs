@@ -24,6 +24,8 @@ pub struct TimeSeries {
     out: csv::Writer<File>,
     /// One formatted number, reused from field to field.
     field: String,
+    /// Data rows in the file (the header left out): kept by a resume, then appended.
+    rows: u64,
 }
 
 fn check_columns(path: &Path, columns: &[&str]) -> Result<(), OutputError> {
@@ -132,7 +134,9 @@ impl TimeSeries {
             }
             rewrite.flush()
         })?;
-        Self::open_append(path, columns)
+        let mut series = Self::open_append(path, columns)?;
+        series.rows = kept.len() as u64;
+        Ok(series)
     }
 
     fn open_append(path: &Path, columns: &[&str]) -> Result<Self, OutputError> {
@@ -145,12 +149,18 @@ impl TimeSeries {
             columns: columns.iter().map(|c| c.to_string()).collect(),
             out: csv_writer(file),
             field: String::new(),
+            rows: 0,
         })
     }
 
     /// The column names, in order.
     pub fn columns(&self) -> &[String] {
         &self.columns
+    }
+
+    /// Data rows in the file so far (kept by [`TimeSeries::resume`], then appended).
+    pub fn rows(&self) -> u64 {
+        self.rows
     }
 
     /// The file being written.
@@ -180,7 +190,9 @@ impl TimeSeries {
             self.out.write_record(None::<&[u8]>)?;
             Ok(self.out.flush()?)
         };
-        write().map_err(|e| io_error(&self.path, format!("cannot write a row: {e}")))
+        write().map_err(|e| io_error(&self.path, format!("cannot write a row: {e}")))?;
+        self.rows += 1;
+        Ok(())
     }
 }
 

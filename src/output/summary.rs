@@ -67,7 +67,9 @@ pub struct Summary {
         with = "finite_or_null_map"
     )]
     pub exchange: BTreeMap<String, f64>,
-    /// `completed`, or `failed` (then `failure` says why, where and what to change).
+    /// `completed`; `stopped` (by `--stop-after`, with a checkpoint to continue from);
+    /// `interrupted` (by SIGINT or SIGTERM, at a step boundary); or `failed` (then `failure`
+    /// says why, where and what to change).
     #[serde(default = "completed")]
     pub status: String,
     /// The diagnosis of a failed run.

@@ -54,6 +54,19 @@ impl VirtualMassHistory {
         std::mem::swap(&mut self.force, &mut self.current_force);
     }
 
+    /// The kept ids, velocities and forces (for a checkpoint).
+    pub fn parts(&self) -> (&[ParticleId], &[Vec3], &[Vec3]) {
+        (&self.id, &self.velocity, &self.force)
+    }
+
+    /// Sets what [`VirtualMassHistory::parts`] gave (a restart).
+    pub fn set_parts(&mut self, id: Vec<ParticleId>, velocity: Vec<Vec3>, force: Vec<Vec3>) {
+        self.id = id;
+        self.velocity = velocity;
+        self.force = force;
+        self.same_order = false;
+    }
+
     /// Capacity of the kept velocities and forces.
     pub fn capacity(&self) -> usize {
         self.velocity.capacity() + self.force.capacity()

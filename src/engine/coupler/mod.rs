@@ -26,6 +26,7 @@
 //! Rooms: [`spread`] (the void-fraction stage on either kind of cells), [`derived`] (the
 //! derived fields and the transposed smoothing), [`history`] (the virtual mass's memory).
 
+mod checkpoint;
 mod derived;
 mod history;
 mod spread;

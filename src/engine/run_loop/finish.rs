@@ -3,7 +3,6 @@
 
 use crate::engine::bed_stats;
 use crate::engine::failure;
-use crate::engine::records;
 use crate::engine::report::{self, Ending};
 use crate::engine::run_loop::Run;
 use crate::engine::sides::Dem;
@@ -115,10 +114,28 @@ impl Run<'_> {
             d.checkpoint = Some(file.into());
             d.checkpoint_contents = Some(contents);
             self.diagnosis = Some(d);
-        } else if let (None, Some(Dem::Native(native))) = (&self.fluid, &self.dem) {
-            records::write_checkpoint(native, &self.observer, self.out)?;
+        } else if self.restartable {
+            self.write_checkpoint()?;
         }
         let failed = self.diagnosis.is_some();
+        let status = if failed {
+            "failed"
+        } else if self.interrupted {
+            self.warnings.push(format!(
+                "run interrupted by a signal at t = {:.6e} s{}",
+                self.time(),
+                if self.restartable {
+                    "; continue it with --restart OUT/checkpoint.bin"
+                } else {
+                    " (this run writes no checkpoint to continue from)"
+                }
+            ));
+            "interrupted"
+        } else if self.done() < self.total {
+            "stopped"
+        } else {
+            "completed"
+        };
         let summary = report::summary(Ending {
             plan,
             wall: self.wall,
@@ -132,6 +149,7 @@ impl Run<'_> {
             warnings: std::mem::take(&mut self.warnings),
             failure: self.diagnosis.clone(),
             checks: self.checks,
+            status,
         });
         // An external solver writes its last fields as it stops.
         let finished = match &mut self.fluid {

@@ -8,13 +8,14 @@
 //! state kept for a failure's checkpoint are written. A run that fails stops with a diagnosis,
 //! writes that checkpoint and a summary with status `failed`, and keeps what it had written.
 
+mod checkpoint;
 mod finish;
 mod interval;
 
 use crate::engine::bed_stats::{self, BedStats};
 use crate::engine::coupler::Coupler;
 use crate::engine::fluid_metrics::FluidAverages;
-use crate::engine::records::{self, vtk_collection};
+use crate::engine::records;
 use crate::engine::sides::{self, Dem};
 use crate::engine::{
     io, RunError, RunOptions, COUPLED_COLUMNS, FLUID_PVD_FILE, PVD_FILE, TIME_SERIES_COLUMNS,
@@ -92,6 +93,10 @@ pub(super) struct Run<'a> {
     /// Intervals in the run, and where this run stops (`--stop-after`).
     total: u64,
     stop_at: u64,
+    /// Whether the run writes checkpoints it restarts from ([`sides::not_restartable`]).
+    restartable: bool,
+    /// A signal asked the run to stop ([`crate::engine::interrupt`]).
+    interrupted: bool,
 }
 
 impl<'a> Run<'a> {
@@ -99,6 +104,10 @@ impl<'a> Run<'a> {
     fn start(plan: &'a Plan, opts: &'a RunOptions) -> Result<Run<'a>, RunError> {
         let wall = Instant::now();
         let out = opts.out_dir.as_path();
+        let restart = match &opts.restart {
+            Some(path) => Some(checkpoint::read(plan, path)?),
+            None => None,
+        };
         std::fs::create_dir_all(out).map_err(|e| io(out, e))?;
         let has_particles = plan.fluid.is_none() || !plan.initial.is_empty();
         let mut dem = if has_particles {
@@ -125,28 +134,8 @@ impl<'a> Run<'a> {
                     .with_open_fraction(&fplan.config.open_fraction)
                 });
                 let bed = BedStats::new(plan);
-                let bed_series = match (&bed, plan.output.csv) {
-                    (Some(_), true) => Some(TimeSeries::create(
-                        &out.join(bed_stats::BED_FILE),
-                        &bed_stats::BED_COLUMNS,
-                    )?),
-                    _ => None,
-                };
                 let cells = side.cells().len();
-                let series = if plan.output.csv {
-                    Some(TimeSeries::create(
-                        &out.join(TIME_SERIES_FILE),
-                        &COUPLED_COLUMNS,
-                    )?)
-                } else {
-                    None
-                };
-                let pvd = vtk_collection(plan.output.vtk && dem.is_some(), out, PVD_FILE)?;
-                let fluid_pvd = match side.cells() {
-                    FluidCells::Grid(_) => vtk_collection(plan.output.vtk, out, FLUID_PVD_FILE)?,
-                    FluidCells::Mesh(_) => None,
-                };
-                let fluid = FluidRun {
+                let mut fluid = FluidRun {
                     side,
                     coupler,
                     empty: EmptyExchange::new(cells),
@@ -156,14 +145,42 @@ impl<'a> Run<'a> {
                     averages: FluidAverages::new(plan, fplan.steps),
                     report: FluidStepReport::default(),
                     pressure_drop: f64::NAN,
-                    pvd: fluid_pvd,
+                    pvd: None,
                     bed,
-                    bed_series,
+                    bed_series: None,
                 };
+                let t = match &restart {
+                    Some(r) => {
+                        checkpoint::restore(r, dem.as_mut(), &mut fluid, &mut observer)?;
+                        Some(fluid.side.time())
+                    }
+                    None => None,
+                };
+                let rows = restart.as_ref().map(|r| (r.totals.series_rows, &r.path));
+                if let (Some(_), true) = (&fluid.bed, plan.output.csv) {
+                    let path = out.join(bed_stats::BED_FILE);
+                    fluid.bed_series = Some(checkpoint::series(
+                        &path,
+                        &bed_stats::BED_COLUMNS,
+                        t,
+                        None,
+                    )?);
+                }
+                let series = if plan.output.csv {
+                    let path = out.join(TIME_SERIES_FILE);
+                    Some(checkpoint::series(&path, &COUPLED_COLUMNS, t, rows)?)
+                } else {
+                    None
+                };
+                let pvd = checkpoint::collection(plan.output.vtk && dem.is_some(), out, PVD_FILE, t)?;
+                if let FluidCells::Grid(_) = fluid.side.cells() {
+                    fluid.pvd = checkpoint::collection(plan.output.vtk, out, FLUID_PVD_FILE, t)?;
+                }
                 (Some(fluid), series, pvd, fplan.steps)
             }
             None => {
-                let (series, pvd) = particle_outputs(plan, opts, dem.as_mut(), &mut observer)?;
+                let (series, pvd) =
+                    particle_outputs(plan, out, restart.as_ref(), dem.as_mut(), &mut observer)?;
                 (None, series, pvd, plan.dem.steps)
             }
         };
@@ -185,10 +202,19 @@ impl<'a> Run<'a> {
                 warnings.push(w);
             }
         }
-        let stop_at = match fluid {
-            Some(_) => total,
-            None => opts.stop_after_steps.unwrap_or(total).min(total),
-        };
+        let stop_at = sides::stop_at(plan, opts, total);
+        if let (Some(k), Some(f)) = (opts.stop_after_steps, &plan.fluid) {
+            let dem_steps = stop_at * f.dem_steps_per_cfd;
+            if stop_at < total && dem_steps != k {
+                let w = format!(
+                    "--stop-after {k}: a run with a fluid stops at a CFD step boundary ({} DEM steps each): it stops after {dem_steps} DEM steps",
+                    f.dem_steps_per_cfd
+                );
+                progress.message(&format!("warning: {w}"));
+                warnings.push(w);
+            }
+        }
+        let restartable = sides::not_restartable(plan, opts).is_none();
         let mut run = Run {
             plan,
             opts,
@@ -207,7 +233,12 @@ impl<'a> Run<'a> {
             last_good: (Checkpoint::new(), 0.0),
             total,
             stop_at,
+            restartable,
+            interrupted: false,
         };
+        if let Some(r) = &restart {
+            run.checks = r.totals.checks;
+        }
         if run.fluid.is_none() {
             // A run without a fluid records its start (unless it continues one).
             if opts.restart.is_none() {
@@ -221,6 +252,15 @@ impl<'a> Run<'a> {
         Ok(run)
     }
 
+    /// Simulated time reached.
+    fn time(&self) -> f64 {
+        match (&self.fluid, &self.dem) {
+            (Some(f), _) => f.side.time(),
+            (None, Some(d)) => d.side().time(),
+            (None, None) => 0.0,
+        }
+    }
+
     /// Intervals done (CFD steps with a fluid, DEM steps without).
     fn done(&self) -> u64 {
         match &self.fluid {
@@ -231,9 +271,13 @@ impl<'a> Run<'a> {
 
     /// The next interval's length, or None at the end: one CFD step with a fluid; without
     /// one, the DEM steps up to the next sample or checkpoint (one with `observe_every_step`).
-    fn next_chunk(&self) -> Option<u64> {
+    fn next_chunk(&mut self) -> Option<u64> {
         let done = self.done();
         if done >= self.stop_at {
+            return None;
+        }
+        if crate::engine::interrupt::requested() {
+            self.interrupted = true;
             return None;
         }
         if self.fluid.is_some() {
@@ -325,71 +369,47 @@ impl<'a> Run<'a> {
             self.last_good = self.good_state()?;
         }
         let ce = plan.output.checkpoint_every;
-        if let (None, Some(Dem::Native(native))) = (&self.fluid, &self.dem) {
-            if ce > 0 && done % ce == 0 && done < self.total {
-                records::write_checkpoint(native, &self.observer, self.out)?;
-            }
+        if self.restartable && ce > 0 && done % ce == 0 && done < self.total {
+            self.write_checkpoint()?;
         }
         Ok(())
     }
 
     fn good_state(&self) -> Result<(Checkpoint, f64), RunError> {
+        if let (None, Some(Dem::Native(native))) = (&self.fluid, &self.dem) {
+            let t = crate::particles::ParticleSide::time(native.as_ref());
+            return Ok((self.checkpoint()?, t));
+        }
         let fluid = self.fluid.as_ref().map(|f| {
             (
                 f.side.as_ref(),
                 f.coupler.as_ref().map(|c| c.eps.as_slice()),
             )
         });
-        records::good_state(self.dem.as_ref(), fluid, &self.observer)
+        records::good_state(self.dem.as_ref(), fluid)
     }
 }
 
 /// The time series and the particles' collection of a run without a fluid: new, or resumed
-/// with the native DEM's state and the observer from `opts.restart`.
+/// with the native DEM's state and the observer from the checkpoint of `restart`.
 fn particle_outputs(
     plan: &Plan,
-    opts: &RunOptions,
+    out: &Path,
+    restart: Option<&checkpoint::Restart>,
     dem: Option<&mut Dem>,
     observer: &mut Observer,
 ) -> Result<(Option<TimeSeries>, Option<PvdCollection>), RunError> {
-    let out = opts.out_dir.as_path();
-    let mut series = None;
-    let mut pvd = None;
-    if let Some(cp_path) = &opts.restart {
-        let restart_error = |reason: String| RunError::Restart {
-            path: cp_path.clone(),
-            reason,
-        };
-        let cp = Checkpoint::read(cp_path).map_err(|e| restart_error(e.to_string()))?;
-        let Some(Dem::Native(native)) = dem else {
-            unreachable!("restart is refused for other sides (sides::check)")
-        };
-        native
-            .restore(&cp)
-            .map_err(|e| restart_error(e.to_string()))?;
-        let json = cp.get_json("engine.observer")?;
-        *observer = serde_json::from_value(json.clone())
-            .map_err(|e| restart_error(format!("engine.observer: {e}")))?;
-        let t = crate::particles::ParticleSide::time(native.as_ref());
-        if plan.output.csv && out.join(TIME_SERIES_FILE).exists() {
-            series = Some(TimeSeries::resume(
-                &out.join(TIME_SERIES_FILE),
-                &TIME_SERIES_COLUMNS,
-                t,
-            )?);
-        }
-        if plan.output.vtk && out.join(PVD_FILE).exists() {
-            pvd = Some(PvdCollection::resume(&out.join(PVD_FILE), t)?);
-        }
-    }
-    if plan.output.csv && series.is_none() {
-        series = Some(TimeSeries::create(
-            &out.join(TIME_SERIES_FILE),
-            &TIME_SERIES_COLUMNS,
-        )?);
-    }
-    if pvd.is_none() {
-        pvd = vtk_collection(plan.output.vtk, out, PVD_FILE)?;
-    }
+    let t = match restart {
+        Some(r) => Some(checkpoint::restore_particles(r, dem, observer)?),
+        None => None,
+    };
+    let rows = restart.map(|r| (r.totals.series_rows, &r.path));
+    let series = if plan.output.csv {
+        let path = out.join(TIME_SERIES_FILE);
+        Some(checkpoint::series(&path, &TIME_SERIES_COLUMNS, t, rows)?)
+    } else {
+        None
+    };
+    let pvd = checkpoint::collection(plan.output.vtk, out, PVD_FILE, t)?;
     Ok((series, pvd))
 }

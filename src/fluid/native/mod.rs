@@ -55,6 +55,7 @@
 //! (time-step limits, Courant number, the checks of the exchange), `faces`, `momentum` and
 //! `pressure` (the staggered faces, the momentum systems, the pressure solver).
 
+mod checkpoint;
 mod faces;
 pub mod limits;
 mod momentum;
@@ -71,6 +72,7 @@ use self::momentum::MomentumSystem;
 use self::pressure::{PcgSolver, PressureMatrix};
 use crate::fluid::{FluidCells, FluidError, FluidExchange, FluidSide, FluidStepReport};
 use crate::grid::Grid;
+use crate::output::checkpoint::Checkpoint;
 use crate::vec3::Vec3;
 
 const STAGES: [&str; 4] = [
@@ -165,6 +167,13 @@ impl FluidSide for NativeFluid {
     }
     fn timing(&self) -> Vec<(&'static str, f64)> {
         STAGES.iter().copied().zip(self.seconds).collect()
+    }
+    fn save(&self, cp: &mut Checkpoint) -> bool {
+        self.save_state(cp);
+        true
+    }
+    fn restore(&mut self, cp: &Checkpoint) -> Result<(), FluidError> {
+        self.restore_state(cp)
     }
 }
 

@@ -1,6 +1,6 @@
 //! The native DEM's state in a checkpoint (bit-exact restart): particles, forces, the
-//! neighbour and wall lists with their histories, counters and clumps; restoring checks
-//! that every array fits this scene's plan.
+//! neighbour and wall lists with their histories, counters (steps, removals, each stage's
+//! calls) and clumps; restoring checks that every array fits this scene's plan.
 
 use crate::output::checkpoint::Checkpoint;
 use crate::particles::native::dem::NativeDem;
@@ -16,6 +16,7 @@ impl NativeDem {
         let s = &self.state;
         cp.put_u64("dem.step", &[self.step, self.removed, self.list.builds]);
         cp.put_f64("dem.start_time", &[self.start_time]);
+        cp.put_u64("dem.stage_calls", &self.clock.calls);
         cp.put_u64("dem.id", &s.id.iter().map(|i| i.0).collect::<Vec<_>>());
         cp.put_f64("dem.position", &flatten(&s.position));
         cp.put_f64("dem.velocity", &flatten(&s.velocity));
@@ -50,6 +51,14 @@ impl NativeDem {
         }
         self.step = counters[0];
         self.removed = counters[1];
+        let calls = cp.get_u64("dem.stage_calls").map_err(e)?;
+        if calls.len() != self.clock.calls.len() {
+            return Err(DemError::Checkpoint(format!(
+                "dem.stage_calls: expected {} counters",
+                self.clock.calls.len()
+            )));
+        }
+        self.clock.calls.copy_from_slice(calls);
         self.start_time = cp
             .get_f64("dem.start_time")
             .map_err(e)?
