@@ -1,0 +1,170 @@
+//! Coupled native runs (native DEM + native fluid) stop with --stop-after at a CFD step
+//! boundary, write a checkpoint, and continue from it bit for bit: a small fluidized bed
+//! stopped and restarted ends with the same final checkpoint (particles, contacts, fluid
+//! fields, coupling and virtual-mass history), time series and summary as the uninterrupted
+//! run. Runs whose sides cannot checkpoint are refused clearly.
+
+use fluidize::engine::{
+    self, FluidBackend, ParticleBackend, RunOptions, CHECKPOINT_FILE, SUMMARY_FILE,
+    TIME_SERIES_FILE,
+};
+use fluidize::output::checkpoint::Checkpoint;
+use fluidize::plan::Plan;
+use fluidize::scene;
+use std::path::{Path, PathBuf};
+
+fn case(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("cases")
+        .join(format!("{name}.toml"))
+}
+
+/// A small fluidized bed (600 of the case's 9240 particles, 0.06 s, about 130 CFD steps of
+/// 100 DEM steps), with the virtual mass and lift so that their memory crosses the restart.
+fn small_bed() -> Plan {
+    let set: Vec<String> = [
+        "particles.0.count=600",
+        "scene.duration=0.06",
+        "output.interval=0.005",
+        "coupling.forces=[\"pressure_gradient\", \"virtual_mass\", \"lift\", \"viscous\"]",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let sc = scene::load(&case("fluidized_bed"), &set).unwrap_or_else(|e| panic!("{e}"));
+    Plan::new(&sc).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn opts(dir: &Path) -> RunOptions {
+    RunOptions {
+        out_dir: dir.to_path_buf(),
+        quiet: true,
+        ..Default::default()
+    }
+}
+
+fn read(path: &Path) -> String {
+    std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+#[test]
+fn a_fluidized_bed_stopped_and_restarted_equals_the_uninterrupted_run_bit_for_bit() {
+    let plan = small_bed();
+    let fplan = plan.fluid.as_ref().unwrap();
+    let per_cfd = fplan.dem_steps_per_cfd;
+    assert!(per_cfd > 1 && fplan.steps > 40, "{per_cfd}, {}", fplan.steps);
+    // Not on a CFD step boundary: the run stops at the next one.
+    let k = per_cfd * (fplan.steps / 2) + per_cfd / 3;
+
+    let a = tempfile::tempdir().unwrap();
+    let b = tempfile::tempdir().unwrap();
+    let sa = engine::run(&plan, &opts(a.path())).expect("uninterrupted run");
+    assert_eq!(sa.status, "completed");
+
+    let stopped = engine::run(
+        &plan,
+        &RunOptions {
+            stop_after_steps: Some(k),
+            ..opts(b.path())
+        },
+    )
+    .expect("run stopped early");
+    assert_eq!(stopped.status, "stopped", "a stopped run says so");
+    assert_eq!(stopped.steps.particles, k.div_ceil(per_cfd) * per_cfd);
+    assert!(stopped.steps.fluid < fplan.steps);
+    assert!(
+        stopped.warnings.iter().any(|w| w.contains("CFD step boundary")),
+        "{:?}",
+        stopped.warnings
+    );
+    let cp = b.path().join(CHECKPOINT_FILE);
+    let mid = Checkpoint::read(&cp).expect("the stopped run's checkpoint");
+    for section in [
+        "fluid.u_z",
+        "fluid.p",
+        "coupling.eps",
+        "coupling.velocity_old",
+        "coupling.history_force",
+        "dem.position",
+        "engine.fingerprint",
+    ] {
+        assert!(mid.contains(section), "no {section} in the checkpoint");
+    }
+    assert!(
+        mid.get_f64("coupling.history_force")
+            .unwrap()
+            .iter()
+            .any(|f| *f != 0.0),
+        "no virtual-mass history to carry: the test is weak"
+    );
+
+    let sb = engine::run(
+        &plan,
+        &RunOptions {
+            restart: Some(cp.clone()),
+            ..opts(b.path())
+        },
+    )
+    .expect("restarted run");
+    assert_eq!(sb.status, "completed");
+
+    // The final state, every section bit for bit (the same bytes).
+    let (ca, cb) = (
+        std::fs::read(a.path().join(CHECKPOINT_FILE)).unwrap(),
+        std::fs::read(&cp).unwrap(),
+    );
+    assert!(ca == cb, "the final checkpoints differ");
+    assert_eq!(
+        read(&a.path().join(TIME_SERIES_FILE)),
+        read(&b.path().join(TIME_SERIES_FILE)),
+        "timeseries.csv differs"
+    );
+    assert_eq!(sa.metrics.len(), sb.metrics.len());
+    for (name, v) in &sa.metrics {
+        assert_eq!(v.to_bits(), sb.metrics[name].to_bits(), "metric {name}");
+    }
+    // The totals run across the restart.
+    assert_eq!(sa.checks, sb.checks, "checks");
+    assert_eq!(sa.stage_calls, sb.stage_calls, "stage_calls");
+    assert_eq!(sa.steps.particles, sb.steps.particles);
+    assert_eq!(sa.steps.fluid, sb.steps.fluid);
+    assert_eq!(sa.sim_time_s.to_bits(), sb.sim_time_s.to_bits());
+    assert!(read(&b.path().join(SUMMARY_FILE)).contains("\"status\": \"completed\""));
+}
+
+#[test]
+fn stop_after_and_restart_with_external_sides_are_refused_saying_why() {
+    let plan = small_bed();
+    let dir = tempfile::tempdir().unwrap();
+    for (particles, fluid, word) in [
+        (ParticleBackend::Native, FluidBackend::OpenFoam, "--fluid openfoam"),
+        (ParticleBackend::Liggghts, FluidBackend::Native, "--particles liggghts"),
+    ] {
+        let o = RunOptions {
+            particles,
+            fluid,
+            stop_after_steps: Some(1000),
+            ..opts(dir.path())
+        };
+        let err = engine::run(&plan, &o)
+            .map(|_| ())
+            .expect_err("--stop-after with an external side was accepted")
+            .to_string();
+        assert!(err.contains("--stop-after 1000") && err.contains(word), "{err}");
+        let o = RunOptions {
+            particles,
+            fluid,
+            restart: Some(dir.path().join(CHECKPOINT_FILE)),
+            ..opts(dir.path())
+        };
+        let err = engine::run(&plan, &o)
+            .map(|_| ())
+            .expect_err("--restart with an external side was accepted")
+            .to_string();
+        assert!(err.contains("cannot restart") && err.contains(word), "{err}");
+    }
+    assert!(
+        std::fs::read_dir(dir.path()).unwrap().next().is_none(),
+        "a refused run wrote into its directory"
+    );
+}
