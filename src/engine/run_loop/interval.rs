@@ -5,11 +5,15 @@
 use crate::engine::failure;
 use crate::engine::fluid_metrics::pressure_drop;
 use crate::engine::run_loop::Run;
+use crate::engine::sides::Dem;
 use crate::engine::RunError;
 use crate::fluid::{FluidCells, FluidError};
 use crate::particles::fmt_position;
 use crate::scene::OnExit;
 use crate::stability::Failure;
+
+/// DEM steps of the native DEM between two looks at [`crate::engine::interrupt`].
+const INTERRUPT_GRAIN: u64 = 200;
 
 impl Run<'_> {
     /// Advances one interval and checks it; false when the run must stop.
@@ -19,10 +23,24 @@ impl Run<'_> {
             return self.coupled_interval();
         }
         let dem = self.dem.as_mut().expect("particles");
-        if let Err(e) = dem.side_mut().advance(chunk) {
-            let d = failure::of_dem(&e, plan);
-            let e = self.dem_error(e);
-            return self.stop(d, Some(e));
+        // The native DEM advances in pieces so that a signal stops it at a step boundary soon
+        // (its steps are the same however they are grouped); other sides in one call.
+        let grain = match dem {
+            Dem::Native(_) => INTERRUPT_GRAIN,
+            _ => chunk,
+        };
+        let mut left = chunk;
+        while left > 0 {
+            let n = left.min(grain);
+            if let Err(e) = dem.side_mut().advance(n) {
+                let d = failure::of_dem(&e, plan);
+                let e = self.dem_error(e);
+                return self.stop(d, Some(e));
+            }
+            left -= n;
+            if left > 0 && crate::engine::interrupt::requested() {
+                break;
+            }
         }
         self.checks.step();
         self.checks.particles(dem.side().state());
