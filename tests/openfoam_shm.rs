@@ -204,3 +204,33 @@ fn a_solver_crash_mid_run_is_reported_within_seconds_with_its_log() {
     drop(p);
     assert!(!path.exists(), "segment left behind after the crash");
 }
+
+/// A solver stopped with SIGSTOP (alive, using no CPU time) is reported after the idle
+/// timeout (15 s) with its log tail, not after the step timeout (600 s).
+#[test]
+fn a_frozen_solver_is_reported_after_the_idle_timeout_with_its_log() {
+    let Some(echo) = adapter_program("a_frozen_solver_is_reported", "shmEcho") else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let mut p = start_echo(&echo, dir.path(), 3, 0, &[]).unwrap();
+    let path = p.segment().path().to_path_buf();
+    p.step(0.1).unwrap();
+    let stopped = std::process::Command::new("kill")
+        .args(["-STOP", &p.pid().to_string()])
+        .status()
+        .unwrap();
+    assert!(stopped.success());
+    let t = Instant::now();
+    let err = p.step(0.2).expect_err("a frozen solver answered");
+    let waited = t.elapsed();
+    assert!(
+        waited >= Duration::from_secs(14) && waited < Duration::from_secs(40),
+        "noticed after {waited:?}"
+    );
+    let text = err.to_string();
+    assert!(text.contains("no CPU time"), "{text}");
+    assert!(text.contains("log"), "no log named in: {text}");
+    drop(p);
+    assert!(!path.exists(), "segment left behind after the frozen solver");
+}

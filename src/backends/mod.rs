@@ -2,3 +2,4 @@
 
 pub mod liggghts;
 pub mod openfoam;
+pub mod peer;

@@ -4,13 +4,15 @@
 //! the environment Debian's OpenFOAM needs (WM_PROJECT_DIR), logging to the case folder, and
 //! its cell centres are checked against the scene's grid (same cells, same order). Each step:
 //! eps, K_sl, U_s, sources and the inlet velocities go in; U, p, grad p and the boundary
-//! flows come back. A solver that dies or stops answering is reported within about a second
+//! flows come back. A solver that dies is reported within about a second, one that uses no
+//! CPU time while we wait for it (stopped, hung) after [`crate::backends::peer::IDLE_TIMEOUT`],
 //! with the tail of its log; the segment is removed (Drop) and the output so far kept.
 //! [`SolverProcess`] is the process control on its own (also used with `shmEcho` in tests).
 
 use super::case::write_case;
 use super::shm::{Array, Segment, WaitError, LAYOUT_VERSION, SOLVER_READY};
 use super::{log_tail, OpenFoamError, BUILD_HINT};
+use crate::backends::peer::{IdleWatch, IDLE_TIMEOUT};
 use crate::fluid::boundary::Boundary;
 use crate::fluid::spec::FluidSpec;
 use crate::fluid::{FluidCells, FluidError, FluidExchange, FluidSide, FluidStepReport};
@@ -198,11 +200,18 @@ impl SolverProcess {
         let Some(child) = self.child.as_mut() else {
             return Err(self.failed(format!("{doing}: it was stopped before")));
         };
+        // A solver that uses no CPU time while we wait is stopped or hung: say so after
+        // IDLE_TIMEOUT, not after the whole `timeout` (a busy solver has all of it).
+        let mut idle = IdleWatch::new(self.pid, IDLE_TIMEOUT);
         let result = self
             .segment
             .wait_solver(want, timeout, || match child.try_wait() {
                 Ok(Some(status)) => Err(format!("exited ({status})")),
-                Ok(None) => Ok(()),
+                Ok(None) => idle.check().map_err(|s| {
+                    format!(
+                        "stopped answering: no answer, and no CPU time used, for {s:.1} s (the process is stopped, e.g. by SIGSTOP, or hung)"
+                    )
+                }),
                 Err(e) => Err(format!("cannot be waited for: {e}")),
             });
         match result {

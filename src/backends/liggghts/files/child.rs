@@ -164,18 +164,8 @@ impl LiggghtsFiles {
     }
 }
 
-/// User plus system CPU time of a process in clock ticks (`/proc/PID/stat` fields 14 and
-/// 15), `None` where that cannot be read.
-pub(super) fn child_cpu_ticks(pid: u32) -> Option<u64> {
-    let text = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
-    // The command name (field 2) is in parentheses and may hold spaces: count after it.
-    let rest = &text[text.rfind(')')? + 1..];
-    let fields: Vec<&str> = rest.split_whitespace().collect();
-    // `rest` starts at field 3 (state): utime is field 14, stime 15.
-    let utime: u64 = fields.get(11)?.parse().ok()?;
-    let stime: u64 = fields.get(12)?.parse().ok()?;
-    Some(utime + stime)
-}
+/// The CPU time of a process ([`crate::backends::peer`], shared with the OpenFOAM side).
+pub(super) use crate::backends::peer::cpu_ticks as child_cpu_ticks;
 
 /// The child in its own process group (a Ctrl-C goes to fluidize, which then kills it)
 /// and, on Linux, killed by the kernel if fluidize dies first.

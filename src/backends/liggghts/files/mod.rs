@@ -72,7 +72,7 @@ pub const PID_FILE: &str = "liggghts.pid";
 /// How long LIGGGHTS may use no CPU time while we wait for it before it counts as not
 /// answering: longer than one of its 10 s sleeps on a missing file (which the pipes
 /// prevent), short enough to be "within seconds".
-pub const ANSWER_TIMEOUT: Duration = Duration::from_secs(15);
+pub const ANSWER_TIMEOUT: Duration = crate::backends::peer::IDLE_TIMEOUT;
 /// LIGGGHTS's poll interval for a missing file (`sleep(10)` in cfd_datacoupling_file.cpp).
 pub const LIGGGHTS_POLL_S: f64 = 10.0;
 
