@@ -171,3 +171,38 @@ fn a_dem_only_run_stops_soon_after_a_signal_and_a_second_signal_ends_it_at_once(
         "the second signal did not end the run at once"
     );
 }
+
+/// An OpenFOAM run interrupted: the solver is stopped, the shared-memory segment removed,
+/// and the summary says `interrupted` (the OpenFOAM side writes no checkpoint).
+#[test]
+fn an_interrupted_openfoam_run_removes_its_segment_and_writes_its_summary() {
+    if let Err(e) = fluidize::backends::openfoam::fluid::find_program("fluidizeFoam") {
+        if std::env::var_os("FLUIDIZE_REQUIRE_EXTERNAL").is_some() {
+            panic!("FLUIDIZE_REQUIRE_EXTERNAL is set but {e}");
+        }
+        eprintln!("OpenFOAM adapter not built: skipping ({e})");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let set = ["scene.duration=2.0", "output.interval=0.002"];
+    let mut child = fluidize("settling_sphere", &set, dir.path(), &["--fluid", "openfoam"])
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start the run");
+    wait_for_rows(&mut child, &dir.path().join("timeseries.csv"), 3);
+    let pid = child.id();
+    signal(&child, "INT");
+    let (code, stderr) = wait(&mut child, Duration::from_secs(60));
+    assert_eq!(code, Some(130), "{stderr}");
+    assert_eq!(summary(dir.path())["status"], "interrupted");
+    let left: Vec<String> = std::fs::read_dir("/dev/shm")
+        .map(|d| {
+            d.flatten()
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .filter(|n| n.contains(&format!("-{pid}-")) || n.contains(&format!("{pid}-")))
+                .filter(|n| n.ends_with(".shm"))
+                .collect()
+        })
+        .unwrap_or_default();
+    assert!(left.is_empty(), "segments left behind: {left:?}");
+}
