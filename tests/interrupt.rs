@@ -50,7 +50,10 @@ fn wait_for_rows(child: &mut Child, file: &Path, lines: usize) {
         if let Some(status) = child.try_wait().unwrap() {
             panic!("the run ended ({status}) before it could be interrupted");
         }
-        assert!(start.elapsed() < Duration::from_secs(60), "no rows in {file:?}");
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "no rows in {file:?}"
+        );
         std::thread::sleep(Duration::from_millis(20));
     }
 }
@@ -58,7 +61,10 @@ fn wait_for_rows(child: &mut Child, file: &Path, lines: usize) {
 fn wait(child: &mut Child, limit: Duration) -> (Option<i32>, String) {
     let start = Instant::now();
     while child.try_wait().unwrap().is_none() {
-        assert!(start.elapsed() < limit, "the run did not stop within {limit:?}");
+        assert!(
+            start.elapsed() < limit,
+            "the run did not stop within {limit:?}"
+        );
         std::thread::sleep(Duration::from_millis(20));
     }
     child.wait_with_output_ref()
@@ -122,7 +128,10 @@ fn an_interrupted_coupled_run_writes_its_summary_and_a_checkpoint_that_continues
             std::fs::read(a.path().join("checkpoint.bin")).unwrap(),
             std::fs::read(&cp).unwrap(),
         );
-        assert!(ca == cb, "SIG{sig}: the continued run's final state differs");
+        assert!(
+            ca == cb,
+            "SIG{sig}: the continued run's final state differs"
+        );
         assert_eq!(
             std::fs::read_to_string(a.path().join("timeseries.csv")).unwrap(),
             std::fs::read_to_string(b.path().join("timeseries.csv")).unwrap()
@@ -185,10 +194,15 @@ fn an_interrupted_openfoam_run_removes_its_segment_and_writes_its_summary() {
     }
     let dir = tempfile::tempdir().unwrap();
     let set = ["scene.duration=2.0", "output.interval=0.002"];
-    let mut child = fluidize("settling_sphere", &set, dir.path(), &["--fluid", "openfoam"])
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("start the run");
+    let mut child = fluidize(
+        "settling_sphere",
+        &set,
+        dir.path(),
+        &["--fluid", "openfoam"],
+    )
+    .stderr(Stdio::piped())
+    .spawn()
+    .expect("start the run");
     wait_for_rows(&mut child, &dir.path().join("timeseries.csv"), 3);
     let pid = child.id();
     signal(&child, "INT");

@@ -232,5 +232,8 @@ fn a_frozen_solver_is_reported_after_the_idle_timeout_with_its_log() {
     assert!(text.contains("no CPU time"), "{text}");
     assert!(text.contains("log"), "no log named in: {text}");
     drop(p);
-    assert!(!path.exists(), "segment left behind after the frozen solver");
+    assert!(
+        !path.exists(),
+        "segment left behind after the frozen solver"
+    );
 }

@@ -52,7 +52,11 @@ fn a_fluidized_bed_stopped_and_restarted_equals_the_uninterrupted_run_bit_for_bi
     let plan = small_bed();
     let fplan = plan.fluid.as_ref().unwrap();
     let per_cfd = fplan.dem_steps_per_cfd;
-    assert!(per_cfd > 1 && fplan.steps > 40, "{per_cfd}, {}", fplan.steps);
+    assert!(
+        per_cfd > 1 && fplan.steps > 40,
+        "{per_cfd}, {}",
+        fplan.steps
+    );
     // Not on a CFD step boundary: the run stops at the next one.
     let k = per_cfd * (fplan.steps / 2) + per_cfd / 3;
 
@@ -73,7 +77,10 @@ fn a_fluidized_bed_stopped_and_restarted_equals_the_uninterrupted_run_bit_for_bi
     assert_eq!(stopped.steps.particles, k.div_ceil(per_cfd) * per_cfd);
     assert!(stopped.steps.fluid < fplan.steps);
     assert!(
-        stopped.warnings.iter().any(|w| w.contains("CFD step boundary")),
+        stopped
+            .warnings
+            .iter()
+            .any(|w| w.contains("CFD step boundary")),
         "{:?}",
         stopped.warnings
     );
@@ -137,8 +144,16 @@ fn stop_after_and_restart_with_external_sides_are_refused_saying_why() {
     let plan = small_bed();
     let dir = tempfile::tempdir().unwrap();
     for (particles, fluid, word) in [
-        (ParticleBackend::Native, FluidBackend::OpenFoam, "--fluid openfoam"),
-        (ParticleBackend::Liggghts, FluidBackend::Native, "--particles liggghts"),
+        (
+            ParticleBackend::Native,
+            FluidBackend::OpenFoam,
+            "--fluid openfoam",
+        ),
+        (
+            ParticleBackend::Liggghts,
+            FluidBackend::Native,
+            "--particles liggghts",
+        ),
     ] {
         let o = RunOptions {
             particles,
@@ -150,7 +165,10 @@ fn stop_after_and_restart_with_external_sides_are_refused_saying_why() {
             .map(|_| ())
             .expect_err("--stop-after with an external side was accepted")
             .to_string();
-        assert!(err.contains("--stop-after 1000") && err.contains(word), "{err}");
+        assert!(
+            err.contains("--stop-after 1000") && err.contains(word),
+            "{err}"
+        );
         let o = RunOptions {
             particles,
             fluid,
@@ -161,7 +179,10 @@ fn stop_after_and_restart_with_external_sides_are_refused_saying_why() {
             .map(|_| ())
             .expect_err("--restart with an external side was accepted")
             .to_string();
-        assert!(err.contains("cannot restart") && err.contains(word), "{err}");
+        assert!(
+            err.contains("cannot restart") && err.contains(word),
+            "{err}"
+        );
     }
     assert!(
         std::fs::read_dir(dir.path()).unwrap().next().is_none(),

@@ -70,7 +70,10 @@ fn a_restart_with_other_physics_or_another_scene_is_refused_naming_what_differs(
     let (dir, cp) = stopped_packing(1500);
     let cp = copy_of(&cp, dir.path());
     for (extra, names) in [
-        (vec!["scene.gravity=[0.0, 0.0, -9.0]"], "gravity (scene.gravity)"),
+        (
+            vec!["scene.gravity=[0.0, 0.0, -9.0]"],
+            "gravity (scene.gravity)",
+        ),
         (vec!["particles.0.count=150"], "particles ("),
         (vec!["dem.auto_fraction=0.09"], "dem ("),
         (vec!["materials.glass.restitution=0.6"], "materials"),
@@ -95,7 +98,11 @@ fn a_restart_with_other_physics_or_another_scene_is_refused_naming_what_differs(
     let plan = plan_of(
         "packing",
         &PACKING,
-        &["scene.duration=0.05", "output.interval=0.005", "output.vtk=true"],
+        &[
+            "scene.duration=0.05",
+            "output.interval=0.005",
+            "output.vtk=true",
+        ],
     );
     let out = tempfile::tempdir().unwrap();
     restart(&plan, &cp, out.path()).expect("output settings and a longer duration");
@@ -107,8 +114,18 @@ fn the_command_line_refuses_a_restart_with_other_physics_with_exit_2() {
     let o = Command::new(env!("CARGO_BIN_EXE_fluidize"))
         .arg("run")
         .arg(case("packing"))
-        .args(["--set", "scene.duration=0.04", "--set", "output.interval=0.01"])
-        .args(["--set", "scene.gravity=[0.0, 0.0, -1.0]", "--quiet", "--out"])
+        .args([
+            "--set",
+            "scene.duration=0.04",
+            "--set",
+            "output.interval=0.01",
+        ])
+        .args([
+            "--set",
+            "scene.gravity=[0.0, 0.0, -1.0]",
+            "--quiet",
+            "--out",
+        ])
         .arg(dir.path())
         .arg("--restart")
         .arg(&cp)
@@ -211,5 +228,8 @@ fn a_time_series_cut_short_is_refused_and_a_longer_one_is_cut_back() {
     let err = restart(&plan, &kept, dir.path())
         .map(|_| ())
         .expect_err("a series cut short was accepted");
-    assert!(err.contains("cut short") && err.contains("timeseries.csv"), "{err}");
+    assert!(
+        err.contains("cut short") && err.contains("timeseries.csv"),
+        "{err}"
+    );
 }

@@ -177,8 +177,9 @@ pub fn check(plan: &Plan, cp: &Checkpoint, path: &Path) -> Result<Totals, RunErr
         )));
     }
     match cp.get_json(TOTALS) {
-        Ok(v) => serde_json::from_value(v.clone())
-            .map_err(|e| refuse(format!("section {TOTALS}: {e}"))),
+        Ok(v) => {
+            serde_json::from_value(v.clone()).map_err(|e| refuse(format!("section {TOTALS}: {e}")))
+        }
         Err(e) => Err(refuse(e.to_string())),
     }
 }

@@ -8,8 +8,8 @@ pub mod boundary;
 pub mod native;
 pub mod spec;
 
-use crate::output::checkpoint::Checkpoint;
 use crate::grid::{CellIndex, Grid};
+use crate::output::checkpoint::Checkpoint;
 use crate::vec3::Vec3;
 
 /// The cells of an unstructured mesh (an OpenFOAM case's own mesh), in the mesh's order.

@@ -41,7 +41,10 @@ impl Coupler {
                 self.last_exchange_imbalance,
             ],
         );
-        cp.put_u64("coupling.counters", &[l.cells_clamped, u64::from(self.first)]);
+        cp.put_u64(
+            "coupling.counters",
+            &[l.cells_clamped, u64::from(self.first)],
+        );
     }
 
     /// Restores the state [`Coupler::save`] wrote.

@@ -50,10 +50,9 @@ pub(super) fn restore_particles(
     dem: Option<&mut Dem>,
     observer: &mut Observer,
 ) -> Result<f64, RunError> {
-    let json = r
-        .cp
-        .get_json("engine.observer")
-        .map_err(|e| restart_error(r, e.to_string()))?;
+    let json =
+        r.cp.get_json("engine.observer")
+            .map_err(|e| restart_error(r, e.to_string()))?;
     *observer = serde_json::from_value(json.clone())
         .map_err(|e| restart_error(r, format!("engine.observer: {e}")))?;
     match dem {
@@ -91,7 +90,10 @@ pub(super) fn restore(
     }
     let counters = r.cp.get_u64("engine.coupled").map_err(e)?;
     if counters.len() != 2 {
-        return Err(restart_error(r, "engine.coupled: expected 2 counters".into()));
+        return Err(restart_error(
+            r,
+            "engine.coupled: expected 2 counters".into(),
+        ));
     }
     fluid.steps_done = counters[0];
     fluid.outside_mesh = counters[1];

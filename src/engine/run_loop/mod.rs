@@ -159,12 +159,8 @@ impl<'a> Run<'a> {
                 let rows = restart.as_ref().map(|r| (r.totals.series_rows, &r.path));
                 if let (Some(_), true) = (&fluid.bed, plan.output.csv) {
                     let path = out.join(bed_stats::BED_FILE);
-                    fluid.bed_series = Some(checkpoint::series(
-                        &path,
-                        &bed_stats::BED_COLUMNS,
-                        t,
-                        None,
-                    )?);
+                    fluid.bed_series =
+                        Some(checkpoint::series(&path, &bed_stats::BED_COLUMNS, t, None)?);
                 }
                 let series = if plan.output.csv {
                     let path = out.join(TIME_SERIES_FILE);
@@ -172,7 +168,8 @@ impl<'a> Run<'a> {
                 } else {
                     None
                 };
-                let pvd = checkpoint::collection(plan.output.vtk && dem.is_some(), out, PVD_FILE, t)?;
+                let pvd =
+                    checkpoint::collection(plan.output.vtk && dem.is_some(), out, PVD_FILE, t)?;
                 if let FluidCells::Grid(_) = fluid.side.cells() {
                     fluid.pvd = checkpoint::collection(plan.output.vtk, out, FLUID_PVD_FILE, t)?;
                 }
