@@ -181,8 +181,10 @@ fn a_dem_only_run_stops_soon_after_a_signal_and_a_second_signal_ends_it_at_once(
     );
 }
 
-/// An OpenFOAM run interrupted: the solver is stopped, the shared-memory segment removed,
-/// and the summary says `interrupted` (the OpenFOAM side writes no checkpoint).
+/// An OpenFOAM run interrupted as a Ctrl-C at a terminal does (SIGINT to the whole process
+/// group): the solver, in a group of its own, is stopped by fluidize, the shared-memory
+/// segment removed, and the summary says `interrupted` (the OpenFOAM side writes no
+/// checkpoint).
 #[test]
 fn an_interrupted_openfoam_run_removes_its_segment_and_writes_its_summary() {
     if let Err(e) = fluidize::backends::openfoam::fluid::find_program("fluidizeFoam") {
@@ -194,18 +196,19 @@ fn an_interrupted_openfoam_run_removes_its_segment_and_writes_its_summary() {
     }
     let dir = tempfile::tempdir().unwrap();
     let set = ["scene.duration=2.0", "output.interval=0.002"];
-    let mut child = fluidize(
-        "settling_sphere",
-        &set,
-        dir.path(),
-        &["--fluid", "openfoam"],
-    )
-    .stderr(Stdio::piped())
-    .spawn()
-    .expect("start the run");
+    let mut command = fluidize("settling_sphere", &set, dir.path(), &["--fluid", "openfoam"]);
+    std::os::unix::process::CommandExt::process_group(&mut command, 0);
+    let mut child = command
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start the run");
     wait_for_rows(&mut child, &dir.path().join("timeseries.csv"), 3);
     let pid = child.id();
-    signal(&child, "INT");
+    let group = Command::new("kill")
+        .args(["-INT", "--", &format!("-{pid}")])
+        .status()
+        .expect("kill");
+    assert!(group.success());
     let (code, stderr) = wait(&mut child, Duration::from_secs(60));
     assert_eq!(code, Some(130), "{stderr}");
     assert_eq!(summary(dir.path())["status"], "interrupted");

@@ -2,8 +2,9 @@
 //! `/proc/PID/stat`), and the rule both external sides apply: a peer that uses no CPU time
 //! for [`IDLE_TIMEOUT`] while we wait for its answer has stopped answering (stopped with
 //! SIGSTOP, deadlocked, waiting on something else); a peer busy computing is never cut short
-//! by it.
+//! by it. And how a peer is started: in its own process group, killed if fluidize dies.
 
+use std::process::Command;
 use std::time::{Duration, Instant};
 
 /// How long a peer may use no CPU time while we wait for it.
@@ -58,5 +59,26 @@ impl IdleWatch {
             return Err(idle.as_secs_f64());
         }
         Ok(())
+    }
+}
+
+/// The child in its own process group (a Ctrl-C at the terminal goes to fluidize, which
+/// then stops it cleanly, `engine::interrupt`) and, on Linux, killed by the kernel if
+/// fluidize dies first.
+pub fn child_safety(command: &mut Command) {
+    use std::os::unix::process::CommandExt;
+    command.process_group(0);
+    #[cfg(target_os = "linux")]
+    unsafe {
+        extern "C" {
+            fn prctl(option: std::ffi::c_int, arg2: std::ffi::c_ulong, ...) -> std::ffi::c_int;
+        }
+        const PR_SET_PDEATHSIG: std::ffi::c_int = 1;
+        const SIGKILL: std::ffi::c_ulong = 9;
+        // Only an async-signal-safe system call between fork and exec.
+        command.pre_exec(|| {
+            prctl(PR_SET_PDEATHSIG, SIGKILL);
+            Ok(())
+        });
     }
 }

@@ -138,6 +138,7 @@ impl SolverProcess {
             .stderr(err)
             .stdin(Stdio::null());
         openfoam_env(&mut cmd);
+        crate::backends::peer::child_safety(&mut cmd);
         let child = cmd.spawn().map_err(|e| OpenFoamError::io(program, e))?;
         let pid = child.id();
         let mut proc = SolverProcess {

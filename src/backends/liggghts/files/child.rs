@@ -167,25 +167,7 @@ impl LiggghtsFiles {
 /// The CPU time of a process ([`crate::backends::peer`], shared with the OpenFOAM side).
 pub(super) use crate::backends::peer::cpu_ticks as child_cpu_ticks;
 
-/// The child in its own process group (a Ctrl-C goes to fluidize, which then kills it)
-/// and, on Linux, killed by the kernel if fluidize dies first.
-pub(super) fn child_safety(command: &mut Command) {
-    use std::os::unix::process::CommandExt;
-    command.process_group(0);
-    #[cfg(target_os = "linux")]
-    unsafe {
-        extern "C" {
-            fn prctl(option: std::ffi::c_int, arg2: std::ffi::c_ulong, ...) -> std::ffi::c_int;
-        }
-        const PR_SET_PDEATHSIG: std::ffi::c_int = 1;
-        const SIGKILL: std::ffi::c_ulong = 9;
-        // Only an async-signal-safe system call between fork and exec.
-        command.pre_exec(|| {
-            prctl(PR_SET_PDEATHSIG, SIGKILL);
-            Ok(())
-        });
-    }
-}
+pub(super) use crate::backends::peer::child_safety;
 
 impl Drop for LiggghtsFiles {
     fn drop(&mut self) {
