@@ -196,7 +196,12 @@ fn an_interrupted_openfoam_run_removes_its_segment_and_writes_its_summary() {
     }
     let dir = tempfile::tempdir().unwrap();
     let set = ["scene.duration=2.0", "output.interval=0.002"];
-    let mut command = fluidize("settling_sphere", &set, dir.path(), &["--fluid", "openfoam"]);
+    let mut command = fluidize(
+        "settling_sphere",
+        &set,
+        dir.path(),
+        &["--fluid", "openfoam"],
+    );
     std::os::unix::process::CommandExt::process_group(&mut command, 0);
     let mut child = command
         .stderr(Stdio::piped())
@@ -222,4 +227,49 @@ fn an_interrupted_openfoam_run_removes_its_segment_and_writes_its_summary() {
         })
         .unwrap_or_default();
     assert!(left.is_empty(), "segments left behind: {left:?}");
+}
+
+/// A run with the stock LIGGGHTS binary through named pipes, interrupted as a Ctrl-C at a
+/// terminal does: LIGGGHTS is ended, its pipes removed, and the summary says `interrupted`.
+#[test]
+fn an_interrupted_liggghts_files_run_ends_liggghts_and_removes_its_pipes() {
+    let found = Command::new("sh")
+        .args(["-c", "command -v liggghts"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !found {
+        if std::env::var_os("FLUIDIZE_REQUIRE_EXTERNAL").is_some() {
+            panic!("FLUIDIZE_REQUIRE_EXTERNAL is set but liggghts is not on PATH");
+        }
+        eprintln!("liggghts not on PATH: skipping");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let set = ["scene.duration=5.0"];
+    let extra = ["--particles", "liggghts-files"];
+    let mut command = fluidize("settling_sphere", &set, dir.path(), &extra);
+    std::os::unix::process::CommandExt::process_group(&mut command, 0);
+    let mut child = command
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start the run");
+    wait_for_rows(&mut child, &dir.path().join("timeseries.csv"), 3);
+    let side = dir.path().join("liggghts-files");
+    let liggghts = std::fs::read_to_string(side.join("liggghts.pid")).expect("liggghts.pid");
+    assert!(side.join("coupling").exists(), "no pipes while it runs");
+    let pid = child.id();
+    let group = Command::new("kill")
+        .args(["-INT", "--", &format!("-{pid}")])
+        .status()
+        .expect("kill");
+    assert!(group.success());
+    let (code, stderr) = wait(&mut child, Duration::from_secs(60));
+    assert_eq!(code, Some(130), "{stderr}");
+    assert_eq!(summary(dir.path())["status"], "interrupted");
+    assert!(
+        !side.join("coupling").exists(),
+        "the pipes were left behind"
+    );
+    let alive = Path::new("/proc").join(liggghts.trim()).exists();
+    assert!(!alive, "LIGGGHTS (pid {}) still runs", liggghts.trim());
 }

@@ -170,7 +170,11 @@ pub(super) use crate::backends::peer::cpu_ticks as child_cpu_ticks;
 pub(super) use crate::backends::peer::child_safety;
 
 impl Drop for LiggghtsFiles {
+    /// Ends LIGGGHTS (when still running) and removes the named pipes: at the end of a run,
+    /// a failure or an interrupt (left in the output directory, a pipe blocks whoever reads
+    /// it, e.g. `grep -r`).
     fn drop(&mut self) {
         self.kill();
+        let _ = std::fs::remove_dir_all(&self.coupling);
     }
 }
