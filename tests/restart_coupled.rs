@@ -189,3 +189,56 @@ fn stop_after_and_restart_with_external_sides_are_refused_saying_why() {
         "a refused run wrote into its directory"
     );
 }
+
+/// Stops `name` (with `set`) after `k` DEM steps, restarts it, and checks that it ends with
+/// the same final checkpoint, time series and summary totals as the uninterrupted run.
+fn stop_and_restart_equals_uninterrupted(name: &str, set: &[&str], k: u64) {
+    let set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
+    let sc = scene::load(&case(name), &set).unwrap_or_else(|e| panic!("{e}"));
+    let plan = Plan::new(&sc).unwrap_or_else(|e| panic!("{e}"));
+    let a = tempfile::tempdir().unwrap();
+    let b = tempfile::tempdir().unwrap();
+    let sa = engine::run(&plan, &opts(a.path())).expect("uninterrupted run");
+    let stopped = engine::run(
+        &plan,
+        &RunOptions {
+            stop_after_steps: Some(k),
+            ..opts(b.path())
+        },
+    )
+    .expect("stopped run");
+    assert_eq!(stopped.status, "stopped", "{name}");
+    let cp = b.path().join(CHECKPOINT_FILE);
+    let sb = engine::run(
+        &plan,
+        &RunOptions {
+            restart: Some(cp.clone()),
+            ..opts(b.path())
+        },
+    )
+    .expect("restarted run");
+    let (ca, cb) = (
+        std::fs::read(a.path().join(CHECKPOINT_FILE)).unwrap(),
+        std::fs::read(&cp).unwrap(),
+    );
+    assert!(ca == cb, "{name}: the final checkpoints differ");
+    assert_eq!(
+        read(&a.path().join(TIME_SERIES_FILE)),
+        read(&b.path().join(TIME_SERIES_FILE)),
+        "{name}: timeseries.csv differs"
+    );
+    for (m, v) in &sa.metrics {
+        assert_eq!(v.to_bits(), sb.metrics[m].to_bits(), "{name}: metric {m}");
+    }
+    assert_eq!(sa.checks, sb.checks, "{name}: checks");
+    assert_eq!(sa.stage_calls, sb.stage_calls, "{name}: stage_calls");
+}
+
+/// A large body (penalized, lighter than the fluid, in a bed) and rigid clumps in a pipe
+/// carry their coupling memory (the body's velocities after the last fluid step, the fluid's
+/// force on it) and their clump state across a restart.
+#[test]
+fn bodies_and_clumps_restart_bit_for_bit() {
+    stop_and_restart_equals_uninterrupted("large_sphere_light", &["scene.duration=0.01"], 180);
+    stop_and_restart_equals_uninterrupted("triplets_pipe", &["scene.duration=0.05"], 1200);
+}

@@ -107,3 +107,52 @@ impl BodyCoupler {
         }
     }
 }
+
+impl BodyCoupler {
+    /// Saves what a body keeps from one step to the next into `cp`: its velocities after the
+    /// previous fluid step with that step's length (the virtual-mass step's memory) and the
+    /// fluid's force on it. The rest is rebuilt by every step.
+    pub fn save(&self, cp: &mut crate::output::checkpoint::Checkpoint) {
+        let mut previous = Vec::with_capacity(8 * self.previous.len());
+        for p in &self.previous {
+            match p {
+                Some(p) => {
+                    previous.push(1.0);
+                    previous.extend(p.velocity);
+                    previous.extend(p.angular_velocity);
+                    previous.push(p.dt);
+                }
+                None => previous.extend([0.0; 8]),
+            }
+        }
+        cp.put_f64("bodies.previous", &previous);
+        cp.put_vec3("bodies.fluid_force", &self.fluid_force);
+    }
+
+    /// Restores what [`BodyCoupler::save`] wrote.
+    pub fn restore(
+        &mut self,
+        cp: &crate::output::checkpoint::Checkpoint,
+    ) -> Result<(), crate::output::OutputError> {
+        let previous = cp.get_f64("bodies.previous")?;
+        let force = cp.get_vec3("bodies.fluid_force")?;
+        let n = self.previous.len();
+        if previous.len() != 8 * n || force.len() != self.fluid_force.len() {
+            return Err(crate::output::OutputError::BadCheckpoint {
+                path: "checkpoint".into(),
+                reason: format!(
+                    "bodies.*: sections for another number of bodies than this scene's {n}"
+                ),
+            });
+        }
+        for (p, c) in self.previous.iter_mut().zip(previous.chunks_exact(8)) {
+            *p = (c[0] != 0.0).then_some(Previous {
+                velocity: [c[1], c[2], c[3]],
+                angular_velocity: [c[4], c[5], c[6]],
+                dt: c[7],
+            });
+        }
+        self.fluid_force = force;
+        Ok(())
+    }
+}

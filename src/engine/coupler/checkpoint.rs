@@ -1,9 +1,10 @@
 //! The coupling's running state in a checkpoint (bit-exact restart of a coupled run): the
 //! void fractions of this and the previous step (the fluid's d(eps)/dt), the virtual mass's
 //! memory (the previous fluid velocity and, by particle id, the particles' velocities and
-//! forces), what the coupling lost so far and the last balances. The other buffers are
-//! rebuilt by every step. Scenes with large bodies or a frozen bed are not restarted
-//! (`engine::sides::check` says so), so their state is not kept.
+//! forces), what the coupling lost so far, the last balances and the large bodies' memory
+//! ([`crate::engine::body_coupling`]). The other buffers are rebuilt by every step. A frozen
+//! bed is not restarted (`engine::sides::check` says so): its spreading of the first step is
+//! not kept.
 
 use crate::engine::coupler::Coupler;
 use crate::output::checkpoint::Checkpoint;
@@ -45,6 +46,9 @@ impl Coupler {
             "coupling.counters",
             &[l.cells_clamped, u64::from(self.first)],
         );
+        if let Some(b) = &self.bodies {
+            b.save(cp);
+        }
     }
 
     /// Restores the state [`Coupler::save`] wrote.
@@ -87,6 +91,9 @@ impl Coupler {
         self.last_exchange_imbalance = losses[5];
         l.cells_clamped = counters.first().copied().unwrap_or(0);
         self.first = counters.get(1).copied().unwrap_or(1) != 0;
+        if let Some(b) = &mut self.bodies {
+            b.restore(cp)?;
+        }
         Ok(())
     }
 }
