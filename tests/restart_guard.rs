@@ -75,7 +75,7 @@ fn a_restart_with_other_physics_or_another_scene_is_refused_naming_what_differs(
             "gravity (scene.gravity)",
         ),
         (vec!["particles.0.count=150"], "particles ("),
-        (vec!["dem.auto_fraction=0.09"], "dem ("),
+        (vec!["dem.auto_fraction=0.09"], "dem step ("),
         (vec!["materials.glass.restitution=0.6"], "materials"),
         (vec!["scene.duration=0.03"], "shorter than the checkpoint's"),
     ] {

@@ -10,7 +10,10 @@
 //! change on a restart, and why it is safe:
 //! - `[output]` (interval, vtk, csv, checkpoint_interval): what is written, not what is
 //!   computed (the metrics observed at samples follow the new interval from the restart on);
-//! - without a fluid, a longer `scene.duration` (more DEM steps at the same step).
+//! - without a fluid, a longer `scene.duration` (more DEM steps at the same step);
+//! - from the checkpoint of a failed run (its last good sample, marked [`AFTER_FAILURE`]),
+//!   the DEM step (`dem.time_step`, `dem.auto_fraction`), as the failure's advice says: a
+//!   recovery, not an exact continuation.
 //!
 //! Everything else is refused, the duration of a run with a fluid too: its averages span the
 //! second half of the planned run, and its CFD step may depend on the duration. The plan's
@@ -27,12 +30,20 @@ use std::path::Path;
 pub const FINGERPRINT: &str = "engine.fingerprint";
 /// Section of the totals of the run so far.
 pub const TOTALS: &str = "engine.totals";
+/// Section that marks the checkpoint of a failed run (its last good sample).
+pub const AFTER_FAILURE: &str = "engine.after_failure";
+
+/// The parts a restart from a failed run's checkpoint may change: the DEM step, as the
+/// failure's advice says (and the run-time bounds that follow from it).
+const RECOVERY: [&str; 2] = ["dem step", "stability"];
 
 /// The parts of the plan hashed, with the scene keys that shape each.
 fn parts(plan: &Plan) -> Vec<(&'static str, &'static str, String)> {
     let mut dem = plan.dem.clone();
     dem.steps = 0;
     dem.limits.clear();
+    dem.dt = 0.0;
+    dem.fraction_of_limit = 0.0;
     let fluid = plan.fluid.as_ref().map(|f| {
         let mut f = f.clone();
         f.steps = 0;
@@ -63,8 +74,13 @@ fn parts(plan: &Plan) -> Vec<(&'static str, &'static str, String)> {
             format!("{:?}", (&plan.initial, &plan.bodies, &plan.clumps)),
         ),
         (
+            "dem step",
+            "dem.time_step, dem.auto_fraction",
+            format!("{:?}", (plan.dem.dt, plan.dem.fraction_of_limit)),
+        ),
+        (
             "dem",
-            "[dem] (time_step, auto_fraction, skin, threads, contact settings)",
+            "[dem] (skin, threads, contact settings)",
             format!("{dem:?}"),
         ),
         (
@@ -110,8 +126,8 @@ pub fn fingerprint(plan: &Plan) -> Value {
         .into_iter()
         .map(|(name, _, text)| (name.to_string(), Value::String(fnv1a(&text))))
         .collect();
-    let (steps, _) = planned(plan);
-    json!({ "parts": parts, "steps": steps, "fluid": plan.fluid.is_some() })
+    let (steps, time) = planned(plan);
+    json!({ "parts": parts, "steps": steps, "time": time, "fluid": plan.fluid.is_some() })
 }
 
 /// The totals of the run so far that a restart carries on.
@@ -152,20 +168,32 @@ pub fn check(plan: &Plan, cp: &Checkpoint, path: &Path) -> Result<Totals, RunErr
             if plan.fluid.is_some() { "one" } else { "none" }
         )));
     }
+    let recovery = cp.contains(AFTER_FAILURE);
     let differ: Vec<String> = parts(plan)
         .into_iter()
         .filter(|(name, _, _)| stored["parts"][*name] != now["parts"][*name])
+        .filter(|(name, _, _)| !(recovery && RECOVERY.contains(name)))
         .map(|(name, keys, _)| format!("{name} ({keys})"))
         .collect();
     if !differ.is_empty() {
         return Err(refuse(format!(
-            "the checkpoint was written for another scene or other --set values: {} differ{}; a restart may change only [output] and, without a fluid, lengthen scene.duration (docs/commands.md, \"Restarts\")",
+            "the checkpoint was written for another scene or other --set values: {} differ{}; a restart may change only [output] and, without a fluid, lengthen scene.duration (and, from a failed run's checkpoint, the DEM step; docs/commands.md, \"Restarts\")",
             differ.join(", "),
             if differ.len() == 1 { "s" } else { "" }
         )));
     }
     let (steps, time) = planned(plan);
     let old = stored["steps"].as_u64().unwrap_or(0);
+    let old_time = stored["time"].as_f64().unwrap_or(f64::NAN);
+    if recovery && stored["parts"]["dem step"] != now["parts"]["dem step"] {
+        // Another step: the run's length is compared in time, not steps.
+        if plan.fluid.is_none() && time < old_time * (1.0 - 1e-9) {
+            return Err(refuse(format!(
+                "scene.duration: this run ends at {time} s, before the checkpoint's {old_time} s; a restart may only lengthen a run"
+            )));
+        }
+        return totals(cp, refuse);
+    }
     if plan.fluid.is_some() && steps != old {
         return Err(refuse(format!(
             "scene.duration: this run is {steps} CFD steps ({time} s), the checkpoint's {old}; with a fluid the duration may not change on a restart (the averages span the second half of the planned run)"
@@ -176,6 +204,10 @@ pub fn check(plan: &Plan, cp: &Checkpoint, path: &Path) -> Result<Totals, RunErr
             "scene.duration: this run is {steps} DEM steps ({time} s), shorter than the checkpoint's {old}; a restart may only lengthen a run"
         )));
     }
+    totals(cp, refuse)
+}
+
+fn totals(cp: &Checkpoint, refuse: impl Fn(String) -> RunError) -> Result<Totals, RunError> {
     match cp.get_json(TOTALS) {
         Ok(v) => {
             serde_json::from_value(v.clone()).map_err(|e| refuse(format!("section {TOTALS}: {e}")))

@@ -110,6 +110,16 @@ impl Run<'_> {
             // checkpoint holds the last good sample.
             self.warnings.push(format!("run stopped: {}", d.message));
             let (file, contents) = self.failure_checkpoint();
+            if self
+                .last_good
+                .0
+                .contains(crate::engine::restart::FINGERPRINT)
+            {
+                let at = serde_json::json!({ "message": d.message });
+                self.last_good
+                    .0
+                    .put_json(crate::engine::restart::AFTER_FAILURE, &at);
+            }
             self.last_good.0.write(&self.out.join(file))?;
             d.checkpoint = Some(file.into());
             d.checkpoint_contents = Some(contents);
