@@ -115,7 +115,7 @@ pub fn check(plan: &Plan, opts: &RunOptions) -> Result<(), RunError> {
     if let (Some(k), Some(fplan)) = (opts.stop_after_steps, &plan.fluid) {
         if fplan.dem_steps_per_cfd == 0 {
             return Err(RunError::Unsupported(format!(
-                "--stop-after {k} counts DEM steps, and this scene's particles do not move (no DEM steps); let it run to scene.duration"
+                "--stop-after {k} counts DEM steps, and this scene has no moving particles (no DEM steps); let it run to scene.duration"
             )));
         }
     }
