@@ -242,3 +242,28 @@ fn bodies_and_clumps_restart_bit_for_bit() {
     stop_and_restart_equals_uninterrupted("large_sphere_light", &["scene.duration=0.01"], 180);
     stop_and_restart_equals_uninterrupted("triplets_pipe", &["scene.duration=0.05"], 1200);
 }
+
+/// `--stop-after` counts DEM steps: a scene without moving particles is refused saying so,
+/// and a frozen bed (whose spreading is not saved) says why it writes no checkpoint.
+#[test]
+fn stop_after_without_moving_particles_is_refused_saying_why() {
+    for (name, word) in [("channel", "no moving particles"), ("ergun", "frozen bed")] {
+        let sc = scene::load(&case(name), &["scene.duration=0.05".to_string()]).unwrap();
+        let plan = Plan::new(&sc).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let err = engine::run(
+            &plan,
+            &RunOptions {
+                stop_after_steps: Some(100),
+                ..opts(dir.path())
+            },
+        )
+        .map(|_| ())
+        .expect_err("accepted")
+        .to_string();
+        assert!(
+            err.contains("--stop-after 100") && err.contains(word),
+            "{name}: {err}"
+        );
+    }
+}
