@@ -140,6 +140,45 @@ fn an_interrupted_coupled_run_writes_its_summary_and_a_checkpoint_that_continues
     }
 }
 
+/// A frozen bed (the Ergun case on a finer grid, so that its 50 CFD steps take a while)
+/// interrupted and restarted: its particles' cells, spread once at the first step, come back
+/// from the checkpoint, and the run ends as the uninterrupted one.
+#[test]
+fn an_interrupted_frozen_bed_continues_exactly() {
+    let set = [
+        "scene.duration=0.3",
+        "fluid.cells=[16, 16, 64]",
+        "output.interval=0.006",
+    ];
+    let a = tempfile::tempdir().unwrap();
+    let b = tempfile::tempdir().unwrap();
+    assert!(fluidize("ergun", &set, a.path(), &[])
+        .status()
+        .unwrap()
+        .success());
+    let mut child = fluidize("ergun", &set, b.path(), &[])
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start the run");
+    wait_for_rows(&mut child, &b.path().join("timeseries.csv"), 3);
+    signal(&child, "INT");
+    let (code, stderr) = wait(&mut child, Duration::from_secs(30));
+    assert_eq!(code, Some(130), "{stderr}");
+    assert_eq!(summary(b.path())["status"], "interrupted");
+    let cp = b.path().join("checkpoint.bin");
+    let o = fluidize("ergun", &set, b.path(), &["--restart"])
+        .arg(&cp)
+        .output()
+        .expect("restart");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (ca, cb) = (
+        std::fs::read(a.path().join("checkpoint.bin")).unwrap(),
+        std::fs::read(&cp).unwrap(),
+    );
+    assert!(ca == cb, "the continued frozen bed's final state differs");
+    assert_eq!(summary(a.path())["metrics"], summary(b.path())["metrics"]);
+}
+
 /// A DEM-only run whose one sample interval is the whole run: the first signal is seen at
 /// the next step boundary (the native DEM looks every few hundred steps), not at the end.
 #[test]

@@ -243,11 +243,14 @@ fn bodies_and_clumps_restart_bit_for_bit() {
     stop_and_restart_equals_uninterrupted("triplets_pipe", &["scene.duration=0.05"], 1200);
 }
 
-/// `--stop-after` counts DEM steps: a scene without moving particles is refused saying so,
-/// and a frozen bed (whose spreading is not saved) says why it writes no checkpoint.
+/// `--stop-after` counts DEM steps: a scene without moving particles (a fluid alone, a
+/// frozen bed) is refused saying so.
 #[test]
 fn stop_after_without_moving_particles_is_refused_saying_why() {
-    for (name, word) in [("channel", "no moving particles"), ("ergun", "frozen bed")] {
+    for (name, word) in [
+        ("channel", "no moving particles"),
+        ("ergun", "no moving particles"),
+    ] {
         let sc = scene::load(&case(name), &["scene.duration=0.05".to_string()]).unwrap();
         let plan = Plan::new(&sc).unwrap();
         let dir = tempfile::tempdir().unwrap();

@@ -73,8 +73,8 @@ impl Dem {
 
 /// Why a run of `plan` on the sides of `opts` cannot write a checkpoint it restarts from
 /// exactly (None: it can). The native DEM and the native fluid save their complete state;
-/// an external side keeps its state in its own process, and the coupling's spreading of a
-/// frozen bed (done once, at the start) is not saved in this version.
+/// an external side keeps its state in its own process, and the large bodies' cells of a
+/// frozen bed (found once, at the start) are not saved in this version.
 pub fn not_restartable(plan: &Plan, opts: &RunOptions) -> Option<String> {
     let has_particles = plan.fluid.is_none() || !plan.initial.is_empty();
     if has_particles && opts.particles != ParticleBackend::Native {
@@ -89,9 +89,9 @@ pub fn not_restartable(plan: &Plan, opts: &RunOptions) -> Option<String> {
             "a run with --fluid openfoam writes no checkpoint: the solver's state (its fields, its PISO history) lives in its own process; OpenFOAM's time directories in OUT/openfoam/ hold its fields, which a new run would start from, not continue exactly".into(),
         );
     }
-    if plan.frozen {
+    if plan.frozen && !plan.bodies.is_empty() {
         return Some(
-            "a scene whose particles never move (a frozen bed): its void fraction is spread once, at the start, and is not saved in checkpoints in this version".into(),
+            "a frozen bed with [[bodies]]: the bodies' cells, found once at the start, are not saved in checkpoints in this version".into(),
         );
     }
     None

@@ -2,11 +2,13 @@
 //! void fractions of this and the previous step (the fluid's d(eps)/dt), the virtual mass's
 //! memory (the previous fluid velocity and, by particle id, the particles' velocities and
 //! forces), what the coupling lost so far, the last balances and the large bodies' memory
-//! ([`crate::engine::body_coupling`]). The other buffers are rebuilt by every step. A frozen
-//! bed is not restarted (`engine::sides::check` says so): its spreading of the first step is
-//! not kept.
+//! ([`crate::engine::body_coupling`]), and the particles' cells and weights (a frozen bed
+//! spreads only at its first step). The other buffers are rebuilt by every step. A frozen
+//! bed with large bodies is not restarted (`engine::sides::check` says so): the bodies'
+//! cells of its first step are not kept.
 
 use crate::engine::coupler::Coupler;
+use crate::grid::CellIndex;
 use crate::output::checkpoint::Checkpoint;
 use crate::output::OutputError;
 use crate::particles::ParticleId;
@@ -49,6 +51,26 @@ impl Coupler {
         if let Some(b) = &self.bodies {
             b.save(cp);
         }
+        // A frozen bed spreads once, at its first step: its cells and weights are kept.
+        let solid = &self.solid;
+        cp.put_f64("coupling.solid_volume", &solid.solid_volume);
+        let pc = &solid.particle_cells;
+        cp.put_u64(
+            "coupling.particle_offsets",
+            &pc.offsets.iter().map(|o| *o as u64).collect::<Vec<_>>(),
+        );
+        cp.put_u64(
+            "coupling.particle_cells",
+            &pc.cells.iter().map(|c| u64::from(c.0)).collect::<Vec<_>>(),
+        );
+        cp.put_f64("coupling.particle_weights", &pc.weights);
+        cp.put_f64(
+            "coupling.spread_report",
+            &[
+                solid.report.particles_outside as f64,
+                solid.report.volume_outside,
+            ],
+        );
     }
 
     /// Restores the state [`Coupler::save`] wrote.
@@ -93,6 +115,34 @@ impl Coupler {
         self.first = counters.get(1).copied().unwrap_or(1) != 0;
         if let Some(b) = &mut self.bodies {
             b.restore(cp)?;
+        }
+        let solid = &mut self.solid;
+        solid.solid_volume = cp.get_f64("coupling.solid_volume")?.to_vec();
+        let pc = &mut solid.particle_cells;
+        pc.offsets = cp
+            .get_u64("coupling.particle_offsets")?
+            .iter()
+            .map(|o| *o as usize)
+            .collect();
+        pc.cells = cp
+            .get_u64("coupling.particle_cells")?
+            .iter()
+            .map(|c| CellIndex(*c as u32))
+            .collect();
+        pc.weights = cp.get_f64("coupling.particle_weights")?.to_vec();
+        let report = sized("coupling.spread_report", 2)?;
+        solid.report.particles_outside = report[0] as usize;
+        solid.report.volume_outside = report[1];
+        let (entries, weights) = (pc.offsets.last().copied().unwrap_or(0), pc.weights.len());
+        if pc.cells.len() != weights
+            || entries != weights
+            || pc.cells.iter().any(|c| c.0 as usize >= cells)
+        {
+            return Err(OutputError::BadCheckpoint {
+                path: "checkpoint".into(),
+                reason: "coupling.particle_*: the particles' cells do not fit this scene's grid"
+                    .into(),
+            });
         }
         Ok(())
     }
