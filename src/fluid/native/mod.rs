@@ -59,6 +59,7 @@
 //! `pressure` and `solids_gradient` (the staggered faces, the momentum systems, the pressure
 //! solver, the gradient the solids of a cell feel).
 
+mod checkpoint;
 mod faces;
 pub mod limits;
 mod momentum;
@@ -76,6 +77,7 @@ use self::momentum::MomentumSystem;
 use self::pressure::{PcgSolver, PressureMatrix};
 use crate::fluid::{FluidCells, FluidError, FluidExchange, FluidSide, FluidStepReport};
 use crate::grid::Grid;
+use crate::output::checkpoint::Checkpoint;
 use crate::vec3::Vec3;
 
 const STAGES: [&str; 4] = [
@@ -182,6 +184,13 @@ impl FluidSide for NativeFluid {
     }
     fn timing(&self) -> Vec<(&'static str, f64)> {
         STAGES.iter().copied().zip(self.seconds).collect()
+    }
+    fn save(&self, cp: &mut Checkpoint) -> bool {
+        self.save_state(cp);
+        true
+    }
+    fn restore(&mut self, cp: &Checkpoint) -> Result<(), FluidError> {
+        self.restore_state(cp)
     }
 }
 

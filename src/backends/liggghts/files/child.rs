@@ -164,41 +164,17 @@ impl LiggghtsFiles {
     }
 }
 
-/// User plus system CPU time of a process in clock ticks (`/proc/PID/stat` fields 14 and
-/// 15), `None` where that cannot be read.
-pub(super) fn child_cpu_ticks(pid: u32) -> Option<u64> {
-    let text = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
-    // The command name (field 2) is in parentheses and may hold spaces: count after it.
-    let rest = &text[text.rfind(')')? + 1..];
-    let fields: Vec<&str> = rest.split_whitespace().collect();
-    // `rest` starts at field 3 (state): utime is field 14, stime 15.
-    let utime: u64 = fields.get(11)?.parse().ok()?;
-    let stime: u64 = fields.get(12)?.parse().ok()?;
-    Some(utime + stime)
-}
+/// The CPU time of a process ([`crate::backends::peer`], shared with the OpenFOAM side).
+pub(super) use crate::backends::peer::cpu_ticks as child_cpu_ticks;
 
-/// The child in its own process group (a Ctrl-C goes to fluidize, which then kills it)
-/// and, on Linux, killed by the kernel if fluidize dies first.
-pub(super) fn child_safety(command: &mut Command) {
-    use std::os::unix::process::CommandExt;
-    command.process_group(0);
-    #[cfg(target_os = "linux")]
-    unsafe {
-        extern "C" {
-            fn prctl(option: std::ffi::c_int, arg2: std::ffi::c_ulong, ...) -> std::ffi::c_int;
-        }
-        const PR_SET_PDEATHSIG: std::ffi::c_int = 1;
-        const SIGKILL: std::ffi::c_ulong = 9;
-        // Only an async-signal-safe system call between fork and exec.
-        command.pre_exec(|| {
-            prctl(PR_SET_PDEATHSIG, SIGKILL);
-            Ok(())
-        });
-    }
-}
+pub(super) use crate::backends::peer::child_safety;
 
 impl Drop for LiggghtsFiles {
+    /// Ends LIGGGHTS (when still running) and removes the named pipes: at the end of a run,
+    /// a failure or an interrupt (left in the output directory, a pipe blocks whoever reads
+    /// it, e.g. `grep -r`).
     fn drop(&mut self) {
         self.kill();
+        let _ = std::fs::remove_dir_all(&self.coupling);
     }
 }
