@@ -1,5 +1,6 @@
 //! The native fluid's state in a checkpoint (bit-exact restart): the face velocities, the
-//! pressure, the cell fields derived from them, the face void fractions and mass fluxes of
+//! pressure, the cell fields derived from them (the solids' gradient among them, which also
+//! depends on the last exchange), the face void fractions and mass fluxes of
 //! the last step, the time and the last Courant number. The momentum systems, the pressure
 //! matrix and its factor are rebuilt by every step, so they are not kept.
 
@@ -28,6 +29,10 @@ impl NativeFluid {
         cp.put_f64("fluid.p", &self.p);
         cp.put_f64("fluid.velocity", &flatten(&self.velocity));
         cp.put_f64("fluid.pressure_gradient", &flatten(&self.pressure_gradient));
+        cp.put_f64(
+            "fluid.solids_pressure_gradient",
+            &flatten(&self.solids_pressure_gradient),
+        );
         cp.put_f64("fluid.clock", &[self.time, self.last_cfl]);
     }
 
@@ -52,6 +57,18 @@ impl NativeFluid {
         self.p = get("fluid.p", cells)?;
         self.velocity = unflatten(&get("fluid.velocity", 3 * cells)?);
         self.pressure_gradient = unflatten(&get("fluid.pressure_gradient", 3 * cells)?);
+        // Empty where the solids feel the cell's gradient (solids_gradient.rs).
+        let solids = cp
+            .get_f64("fluid.solids_pressure_gradient")
+            .map_err(|e| bad(e.to_string()))?;
+        if !(solids.is_empty() || solids.len() == 3 * cells) {
+            return Err(bad(format!(
+                "fluid.solids_pressure_gradient has {} values where this scene's grid needs 0 or {}",
+                solids.len(),
+                3 * cells
+            )));
+        }
+        self.solids_pressure_gradient = unflatten(solids);
         let clock = get("fluid.clock", 2)?;
         self.time = clock[0];
         self.last_cfl = clock[1];
