@@ -18,6 +18,7 @@ pub mod engine;
 pub mod estimate;
 pub mod fluid;
 pub mod grid;
+pub mod machine;
 pub mod metrics;
 pub mod output;
 pub mod particles;

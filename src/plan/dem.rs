@@ -1,14 +1,18 @@
 //! The DEM part of the plan: the effects of a scene with particles, the impact speed and
 //! the DEM step with the limits that bound it (refused above [`MAX_STEP_FRACTION`] of the
-//! smallest), the step count, the Verlet skin and the threads.
+//! smallest), the step count (through [`checked`]), the Verlet skin and the threads (at most
+//! [`machine::max_threads`]).
 
 use crate::particles::InitialParticles;
+use crate::machine;
+use crate::plan::checked;
 use crate::plan::contact::{contact_plan, ContactPlan};
 use crate::plan::effects::Effect;
 use crate::plan::error::PlanError;
 use crate::plan::limits::{contact_time_limits, Limit, MAX_STEP_FRACTION, WARN_STEP_FRACTION};
 use crate::plan::materials::MaterialTable;
 use crate::plan::walls::Wall;
+use crate::scene::validate::number;
 use crate::scene::{AutoOr, RollingModel, Scene};
 use crate::vec3;
 
@@ -94,20 +98,49 @@ pub fn dem_plan(
 
     let contact = contact_plan(scene, any_rolling);
     let impact_velocity = match scene.dem.impact_velocity {
-        AutoOr::Value(v) => v,
+        AutoOr::Value(v) => checked::speed(
+            scene,
+            "dem.impact_velocity",
+            number(v),
+            "the impact speed",
+            v,
+        )?,
         AutoOr::Auto => {
             let g = vec3::norm(scene.scene.gravity);
             let extent = vec3::norm(vec3::sub(scene.domain.max, scene.domain.min));
             let fall = (2.0 * g * extent).sqrt();
+            let (key, value) = checked::fall_key(scene);
+            checked::speed(
+                scene,
+                key,
+                value,
+                "free fall over the domain, sqrt(2 |g| L)",
+                fall,
+            )?;
             let initial_speed = initial
                 .velocity
                 .iter()
                 .map(|v| vec3::norm(*v))
                 .fold(0.0, f64::max);
+            let (key, value) = checked::fastest_group(scene);
+            checked::speed(
+                scene,
+                &key,
+                value,
+                "the largest initial particle speed",
+                initial_speed,
+            )?;
             fall.max(initial_speed).max(1e-3)
         }
     };
     let limits = contact_time_limits(scene, initial, materials, walls, &contact, impact_velocity);
+    let step_value = match scene.dem.time_step {
+        AutoOr::Auto => "\"auto\"".to_string(),
+        AutoOr::Value(dt) => number(dt),
+    };
+    for limit in &limits {
+        checked::check_limit(scene, "dem.time_step", step_value.clone(), limit)?;
+    }
     let smallest = limits
         .iter()
         .min_by(|a, b| a.value.total_cmp(&b.value))
@@ -143,7 +176,18 @@ pub fn dem_plan(
                 smallest.name, smallest.value, WARN_STEP_FRACTION
             ));
     }
-    let steps = (scene.scene.duration / dt).round().max(1.0) as u64;
+    let (key, value, what) = match scene.dem.time_step {
+        AutoOr::Auto => (
+            "scene.duration",
+            number(scene.scene.duration),
+            format!(
+                "DEM steps (dem.time_step = \"auto\": {} of the {}, {})",
+                scene.dem.auto_fraction, smallest.name, smallest.detail
+            ),
+        ),
+        AutoOr::Value(_) => ("dem.time_step", step_value, "DEM steps".to_string()),
+    };
+    let steps = checked::step_count(scene, key, value, &what, scene.scene.duration, dt)?;
     // The skin is a fraction of the largest *bed* particle: one of a large body's diameter
     // would make every bead's neighbour list huge.
     let r_max = bed_radii(scene, initial)
@@ -151,12 +195,23 @@ pub fn dem_plan(
         .cloned()
         .fold(0.0, f64::max);
     let skin = scene.dem.skin * 2.0 * r_max;
-    let threads = if scene.dem.threads == 0 {
-        std::thread::available_parallelism()
-            .map(|n| n.get())
-            .unwrap_or(1)
-    } else {
-        scene.dem.threads
+    let threads = match scene.dem.threads {
+        0 => machine::cores(),
+        n if n > machine::max_threads() => {
+            return Err(checked::refuse(
+                scene,
+                "dem.threads",
+                n.to_string(),
+                format!(
+                    "this machine has {} cores; at most {} threads ({} per core) are accepted, \
+                     0 for one per core",
+                    machine::cores(),
+                    machine::max_threads(),
+                    machine::THREADS_PER_CORE
+                ),
+            ))
+        }
+        n => n,
     };
 
     Ok(DemPlan {

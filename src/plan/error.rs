@@ -33,4 +33,13 @@ pub enum PlanError {
         value: String,
         reason: String,
     },
+    /// A number the plan derives (a step count, a limit, a bound) that is not finite or out
+    /// of range, with the key it comes from and the number it would take.
+    #[error("{}: key `{key}` = {value}: {reason}", file.display())]
+    Derived {
+        file: PathBuf,
+        key: String,
+        value: String,
+        reason: String,
+    },
 }

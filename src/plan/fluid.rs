@@ -6,6 +6,7 @@ use crate::fluid::boundary::{Boundary, TimeFunction};
 use crate::fluid::spec::{FluidSpec, Formulation};
 use crate::grid::Grid;
 use crate::particles::InitialParticles;
+use crate::plan::checked;
 use crate::plan::coupling::{coupling_plan, CouplingPlan, MAX_AUTO_COUPLING_INTERVAL};
 use crate::plan::dem::DemPlan;
 use crate::plan::effects::Effect;
@@ -13,6 +14,7 @@ use crate::plan::error::PlanError;
 use crate::plan::limits::Limit;
 use crate::plan::solid_regions::{open_fractions, region_contains};
 use crate::scene::fluid::{BoundarySpec, FormulationName, TimeFunctionSpec};
+use crate::scene::validate::{number, vector};
 use crate::scene::{AutoOr, FaceKind, Scene};
 use crate::vec3;
 
@@ -132,6 +134,12 @@ pub fn fluid_plan(
     // Limits of the CFD step.
     let dx_min = grid.spacing.iter().cloned().fold(f64::INFINITY, f64::min);
     let reference_speed = inlet_speed.max(vec3::norm(f.initial_velocity));
+    let (key, value) = if vec3::norm(f.initial_velocity) >= inlet_speed {
+        ("fluid.initial_velocity", vector(f.initial_velocity))
+    } else {
+        ("fluid.boundaries", format!("an inlet of {} m/s", number(inlet_speed)))
+    };
+    checked::speed(scene, key, value, "the fluid's reference speed (largest inlet or initial)", reference_speed)?;
     let mut limits = Vec::new();
     let cfl_limit = if reference_speed > 0.0 {
         dx_min / reference_speed
@@ -273,7 +281,16 @@ pub fn fluid_plan(
             warnings,
         )?;
     }
-    let steps = (duration / dt).round().max(1.0) as u64;
+    let (key, value) = match f.time_step {
+        AutoOr::Value(v) => ("fluid.time_step", number(v)),
+        AutoOr::Auto => ("scene.duration", number(duration)),
+    };
+    let steps = checked::step_count(scene, key, value.clone(), "CFD steps", duration, dt)?;
+    if let Some(total) = steps.checked_mul(dem_steps_per_cfd) {
+        checked::step_count(scene, key, value, "DEM steps", duration, duration / total as f64)?;
+    } else {
+        checked::step_count(scene, key, value, "DEM steps", f64::INFINITY, 1.0)?;
+    }
     Ok((
         FluidPlan {
             config,

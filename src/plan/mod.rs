@@ -4,10 +4,11 @@
 //! and coupling, and the output schedule. `fluidize check` prints it; the engine builds
 //! only its stages.
 //!
-//! One file per room: [`effects`], [`materials`], [`walls`], [`contact`], [`limits`],
+//! One file per room: [`effects`], the [`checked`] conversions of derived numbers, [`materials`], [`walls`], [`contact`], [`limits`],
 //! [`dem`], [`fluid`], [`coupling`], [`solid_regions`], [`output`], [`error`], the whole
 //! [`scene_plan`] and its [`report`].
 
+pub mod checked;
 pub mod contact;
 pub mod coupling;
 pub mod dem;

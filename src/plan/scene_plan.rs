@@ -5,6 +5,7 @@
 use crate::particles::insert::clumps::insert_clumps;
 use crate::particles::insert::groups::insert_particles;
 use crate::particles::InitialParticles;
+use crate::plan::checked;
 use crate::plan::contact::contact_plan;
 use crate::plan::coupling::CouplingPlan;
 use crate::plan::dem::{dem_plan, DemPlan};
@@ -137,12 +138,11 @@ impl Plan {
             Some(f) => f.dt,
             None => dem.dt,
         };
-        let sample_every = ((scene.output_interval() / master_dt).round() as u64).max(1);
-        let checkpoint_every = scene
-            .output
-            .checkpoint_interval
-            .map(|c| ((c / master_dt).round() as u64).max(1))
-            .unwrap_or(0);
+        let sample_every = checked::every(scene, "output.interval", scene.output_interval(), master_dt)?;
+        let checkpoint_every = match scene.output.checkpoint_interval {
+            Some(c) => checked::every(scene, "output.checkpoint_interval", c, master_dt)?,
+            None => 0,
+        };
         let stability = crate::stability::bounds::plan_bounds(
             scene,
             &initial,
@@ -150,6 +150,13 @@ impl Plan {
             &dem,
             fluid.as_ref(),
         );
+        checked::speed(
+            scene,
+            "scene",
+            format!("{:?}", scene.scene.name),
+            &format!("the speed scale of the run ({})", stability.speed.detail),
+            stability.speed.scale,
+        )?;
         let observe_every_step = fluid.is_none()
             && scene.scene.metrics.iter().any(|m| {
                 matches!(

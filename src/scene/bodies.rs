@@ -77,7 +77,7 @@ pub struct BodySpec {
 /// the first other line is a header, then `time, velocity` rows, at least two, times
 /// increasing. The error says what is wrong, and where.
 pub fn read_velocity_series(path: &std::path::Path) -> Result<Vec<(f64, f64)>, String> {
-    let text = std::fs::read_to_string(path)
+    let text = crate::scene::input_file::read_text(path, crate::scene::input_file::MAX_DATA_BYTES)
         .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
     let mut rows: Vec<(f64, f64)> = Vec::new();
     let mut header = false;

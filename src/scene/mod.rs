@@ -9,6 +9,7 @@ pub mod bodies;
 pub mod clump;
 pub mod error;
 pub mod fluid;
+pub mod input_file;
 pub mod names;
 pub mod overrides;
 pub mod study;
@@ -494,9 +495,11 @@ impl Default for OutputSpec {
 /// `overrides` are `KEY=VALUE` strings (dotted TOML path, TOML value) applied before
 /// deserialisation, as `fluidize run --set` passes them.
 pub fn load(path: &Path, overrides: &[String]) -> Result<Scene, SceneError> {
-    let text = std::fs::read_to_string(path).map_err(|e| SceneError::Unreadable {
-        file: path.to_path_buf(),
-        reason: e.to_string(),
+    let text = input_file::read_text(path, input_file::MAX_SCENE_BYTES).map_err(|reason| {
+        SceneError::Unreadable {
+            file: path.to_path_buf(),
+            reason,
+        }
     })?;
     from_str(&text, path, overrides)
 }

@@ -129,8 +129,8 @@ pub fn read_file(
             None => message,
         },
     };
-    let text =
-        std::fs::read_to_string(&path).map_err(|e| fail(None, format!("cannot read it: {e}")))?;
+    let text = crate::scene::input_file::read_text(&path, crate::scene::input_file::MAX_DATA_BYTES)
+        .map_err(|e| fail(None, format!("cannot read it: {e}")))?;
     // The lines the format skips (blank, or `#` first after blanks) emptied and CRLF ends as
     // LF: the csv reader then skips only empty lines, and a record's line is found from the
     // byte it starts at.

@@ -6,12 +6,14 @@ use crate::particles::insert::messages::out_of_range;
 use crate::particles::insert::packing::{max_of, Packing};
 use crate::particles::insert::placement::{place_lattice, place_random};
 use crate::particles::insert::rng::Rng;
+use crate::particles::insert::room::{check_memory, check_room};
 use crate::particles::insert::sizes::draw_diameters;
 use crate::particles::InitialParticles;
 use crate::scene::{Placement, Region, Scene, SceneError};
 
 /// Inserts every group of the scene, in order. Errors name the group's keys.
 pub fn insert_particles(scene: &Scene) -> Result<InitialParticles, SceneError> {
+    check_memory(scene)?;
     let mut out = InitialParticles::default();
     let mut group_starts = Vec::with_capacity(scene.particles.len());
     for (index, group) in scene.particles.iter().enumerate() {
@@ -22,12 +24,13 @@ pub fn insert_particles(scene: &Scene) -> Result<InitialParticles, SceneError> {
         match &group.file {
             Some(file) => read_file(scene, &key, file, group, &group_starts, &mut out)?,
             None => {
-                let mut rng = Rng::new(group.seed, index as u64);
-                let diameters = draw_diameters(scene, &key, group, &mut rng)?;
                 let region = group.region.unwrap_or(Region {
                     min: scene.domain.min,
                     max: scene.domain.max,
                 });
+                check_room(scene, &key, group, &region)?;
+                let mut rng = Rng::new(group.seed, index as u64);
+                let diameters = draw_diameters(scene, &key, group, &mut rng)?;
                 let mut packing = Packing::new(&mut out, max_of(&diameters));
                 match group.placement {
                     Placement::Random => place_random(

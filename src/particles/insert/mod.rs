@@ -6,7 +6,7 @@
 //! uniform grid hash whose cell is the largest diameter, so each query looks at 27 cells.
 //!
 //! One file each: the [`groups`] in order, their [`sizes`], [`placement`] in a region,
-//! particle [`file`]s, the overlap queries of the [`packing`], error [`messages`], the
+//! particle [`file`]s, the [`room`] checks made before allocating, the overlap queries of the [`packing`], error [`messages`], the
 //! seeded [`rng`], and the clumps: a template's mass properties ([`clump_template`]) and
 //! their insertion ([`clumps`]).
 
@@ -18,6 +18,7 @@ pub mod messages;
 pub mod packing;
 pub mod placement;
 pub mod rng;
+pub mod room;
 pub mod sizes;
 #[cfg(test)]
 mod test_scenes;
