@@ -3,13 +3,15 @@
 //!
 //! Scene files under `tests/bad/` carry their expected message as `#^ fragment` lines (each
 //! fragment must appear in the error's text); `#! insert` means the scene is valid and the
-//! error comes from inserting its particles. The other mistakes (overrides, missing files,
+//! error comes from inserting its particles, `#! plan` that it comes from planning it (a
+//! derived number out of range). The other mistakes (overrides, missing files,
 //! particle files) are tested one by one below.
 
 mod common;
 
 use common::fixtures::MINIMAL;
 use fluidize::particles::insert::insert_particles;
+use fluidize::plan::Plan;
 use fluidize::scene::{self, SceneError};
 use std::path::{Path, PathBuf};
 
@@ -22,13 +24,20 @@ fn assert_mentions(error: &str, fragments: &[&str], context: &str) {
     }
 }
 
-/// Loads a scene file, then inserts its particles; the first error's text.
-fn first_error(path: &Path, insert: bool) -> Result<String, String> {
+/// Loads a scene file, then inserts its particles (`insert`), or plans it (`plan`); the
+/// first error's text.
+fn first_error(path: &Path, insert: bool, plan: bool) -> Result<String, String> {
     let scene = match scene::load(path, &[]) {
         Ok(s) => s,
-        Err(e) if insert => return Err(format!("the scene should be valid, but: {e}")),
+        Err(e) if insert || plan => return Err(format!("the scene should be valid, but: {e}")),
         Err(e) => return Ok(e.to_string()),
     };
+    if plan {
+        return match Plan::new(&scene) {
+            Ok(_) => Err("the scene was planned without error".into()),
+            Err(e) => Ok(e.to_string()),
+        };
+    }
     if !insert {
         return Err("the scene loaded without error".into());
     }
@@ -58,7 +67,8 @@ fn every_bad_scene_file_gets_its_message() {
             "{name} has no `#^ expected message` line"
         );
         let insert = text.lines().any(|l| l.trim() == "#! insert");
-        match first_error(path, insert) {
+        let plan = text.lines().any(|l| l.trim() == "#! plan");
+        match first_error(path, insert, plan) {
             Err(why) => failures.push(format!("{name}: {why}")),
             Ok(error) => {
                 for f in fragments.iter().copied().chain([name.as_ref()]) {

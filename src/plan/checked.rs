@@ -4,15 +4,20 @@
 
 use crate::plan::error::PlanError;
 use crate::plan::limits::Limit;
-use crate::scene::Scene;
 use crate::scene::validate::number;
+use crate::scene::Scene;
 
 /// The most steps (DEM or CFD) a run may take: 10^12, over a day at the fastest step this
 /// engine takes (one particle, about 0.1 us per step); beyond it a run cannot finish.
 pub const MAX_STEPS: u64 = 1_000_000_000_000;
 
 /// The refusal of `key` = `value` for `reason`.
-pub fn refuse(scene: &Scene, key: impl Into<String>, value: impl Into<String>, reason: String) -> PlanError {
+pub fn refuse(
+    scene: &Scene,
+    key: impl Into<String>,
+    value: impl Into<String>,
+    reason: String,
+) -> PlanError {
     PlanError::Derived {
         file: scene.source.clone(),
         key: key.into(),
@@ -50,12 +55,7 @@ pub fn step_count(
 /// `interval / step` rounded, at least 1, as a count of steps between two events (samples,
 /// checkpoints): refused when not finite; a count beyond the run's steps means the event
 /// never comes, which is kept as `u64::MAX` only when the ratio exceeds it.
-pub fn every(
-    scene: &Scene,
-    key: &str,
-    interval: f64,
-    step: f64,
-) -> Result<u64, PlanError> {
+pub fn every(scene: &Scene, key: &str, interval: f64, step: f64) -> Result<u64, PlanError> {
     let ratio = (interval / step).round().max(1.0);
     if ratio.is_finite() && ratio <= MAX_STEPS as f64 {
         return Ok(ratio as u64);
@@ -73,7 +73,12 @@ pub fn every(
 
 /// Refuses a stability limit that is not a positive finite time (an underflowed mass, a
 /// modulus that overflows), naming it with the numbers behind it.
-pub fn check_limit(scene: &Scene, key: &str, value: String, limit: &Limit) -> Result<(), PlanError> {
+pub fn check_limit(
+    scene: &Scene,
+    key: &str,
+    value: String,
+    limit: &Limit,
+) -> Result<(), PlanError> {
     if limit.value.is_finite() && limit.value > 0.0 {
         return Ok(());
     }
@@ -107,7 +112,10 @@ pub fn finite(
         scene,
         key,
         value,
-        format!("{what} evaluates to {}: every number a run uses must be finite; give physical values", number(x)),
+        format!(
+            "{what} evaluates to {}: every number a run uses must be finite; give physical values",
+            number(x)
+        ),
     ))
 }
 

@@ -3,8 +3,8 @@
 //! smallest), the step count (through [`checked`]), the Verlet skin and the threads (at most
 //! [`machine::max_threads`]).
 
-use crate::particles::InitialParticles;
 use crate::machine;
+use crate::particles::InitialParticles;
 use crate::plan::checked;
 use crate::plan::contact::{contact_plan, ContactPlan};
 use crate::plan::effects::Effect;

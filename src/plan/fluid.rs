@@ -137,9 +137,18 @@ pub fn fluid_plan(
     let (key, value) = if vec3::norm(f.initial_velocity) >= inlet_speed {
         ("fluid.initial_velocity", vector(f.initial_velocity))
     } else {
-        ("fluid.boundaries", format!("an inlet of {} m/s", number(inlet_speed)))
+        (
+            "fluid.boundaries",
+            format!("an inlet of {} m/s", number(inlet_speed)),
+        )
     };
-    checked::speed(scene, key, value, "the fluid's reference speed (largest inlet or initial)", reference_speed)?;
+    checked::speed(
+        scene,
+        key,
+        value,
+        "the fluid's reference speed (largest inlet or initial)",
+        reference_speed,
+    )?;
     let mut limits = Vec::new();
     let cfl_limit = if reference_speed > 0.0 {
         dx_min / reference_speed
@@ -287,7 +296,14 @@ pub fn fluid_plan(
     };
     let steps = checked::step_count(scene, key, value.clone(), "CFD steps", duration, dt)?;
     if let Some(total) = steps.checked_mul(dem_steps_per_cfd) {
-        checked::step_count(scene, key, value, "DEM steps", duration, duration / total as f64)?;
+        checked::step_count(
+            scene,
+            key,
+            value,
+            "DEM steps",
+            duration,
+            duration / total as f64,
+        )?;
     } else {
         checked::step_count(scene, key, value, "DEM steps", f64::INFINITY, 1.0)?;
     }

@@ -138,7 +138,8 @@ impl Plan {
             Some(f) => f.dt,
             None => dem.dt,
         };
-        let sample_every = checked::every(scene, "output.interval", scene.output_interval(), master_dt)?;
+        let sample_every =
+            checked::every(scene, "output.interval", scene.output_interval(), master_dt)?;
         let checkpoint_every = match scene.output.checkpoint_interval {
             Some(c) => checked::every(scene, "output.checkpoint_interval", c, master_dt)?,
             None => 0,

@@ -40,8 +40,12 @@ pub fn read_text(path: &Path, limit: u64) -> Result<String, String> {
             "it grew beyond the limit of {limit} bytes while it was read"
         ));
     }
-    let text = String::from_utf8(bytes)
-        .map_err(|e| format!("not UTF-8 text (byte {} is not)", e.utf8_error().valid_up_to()))?;
+    let text = String::from_utf8(bytes).map_err(|e| {
+        format!(
+            "not UTF-8 text (byte {} is not)",
+            e.utf8_error().valid_up_to()
+        )
+    })?;
     Ok(match text.strip_prefix('\u{feff}') {
         Some(rest) => rest.to_string(),
         None => text,
@@ -81,7 +85,10 @@ mod tests {
         let big = dir.join("big.csv");
         std::fs::write(&big, vec![b'x'; 2048]).unwrap();
         let e = read_text(&big, 1024).unwrap_err();
-        assert!(e.contains("2048 bytes, above the limit of 1024 bytes"), "{e}");
+        assert!(
+            e.contains("2048 bytes, above the limit of 1024 bytes"),
+            "{e}"
+        );
         let bom = dir.join("bom.csv");
         std::fs::write(&bom, "\u{feff}x,y\n").unwrap();
         assert_eq!(read_text(&bom, 1024).unwrap(), "x,y\n");

@@ -64,22 +64,17 @@ fn region_text(group: &ParticleGroup, region: &Region) -> String {
     format!("{} .. {}{whole}", vector(region.min), vector(region.max))
 }
 
-/// Random sequential addition, largest spheres first, each fully inside the region and
-/// clear of every sphere placed before.
-pub fn place_random(
+/// Refuses random placement of `solid` m^3 of spheres above [`RANDOM_FILL_LIMIT`] of the
+/// region (also before the diameters are drawn, from the smallest: [`super::room`]).
+pub fn check_fill(
     scene: &Scene,
     key: &str,
     group: &ParticleGroup,
-    region: Region,
-    mut diameters: Vec<f64>,
-    rng: &mut Rng,
-    packing: &mut Packing,
+    region: &Region,
+    solid: f64,
 ) -> Result<(), SceneError> {
-    diameters.sort_by(|a, b| b.total_cmp(a));
-    check_fits(scene, key, group, &region, max_of(&diameters))?;
-    let size = extent(&region);
+    let size = extent(region);
     let region_volume = size[0] * size[1] * size[2];
-    let solid: f64 = diameters.iter().map(|&d| sphere_volume(d)).sum();
     let fraction = solid / region_volume;
     if fraction > RANDOM_FILL_LIMIT {
         return Err(out_of_range(
@@ -94,11 +89,30 @@ pub fn place_random(
                 group.count,
                 computed(solid),
                 computed(region_volume),
-                region_text(group, &region),
+                region_text(group, region),
                 (group.count as f64 * RANDOM_FILL_LIMIT / fraction).floor() as usize,
             ),
         ));
     }
+    Ok(())
+}
+
+/// Random sequential addition, largest spheres first, each fully inside the region and
+/// clear of every sphere placed before.
+pub fn place_random(
+    scene: &Scene,
+    key: &str,
+    group: &ParticleGroup,
+    region: Region,
+    mut diameters: Vec<f64>,
+    rng: &mut Rng,
+    packing: &mut Packing,
+) -> Result<(), SceneError> {
+    diameters.sort_by(|a, b| b.total_cmp(a));
+    check_fits(scene, key, group, &region, max_of(&diameters))?;
+    let size = extent(&region);
+    let solid: f64 = diameters.iter().map(|&d| sphere_volume(d)).sum();
+    check_fill(scene, key, group, &region, solid)?;
     let budget = ATTEMPTS_PER_PARTICLE.saturating_mul(diameters.len());
     let mut attempts = 0;
     for (placed, &d) in diameters.iter().enumerate() {
@@ -145,11 +159,7 @@ pub fn place_lattice(
     check_fits(scene, key, group, &region, largest)?;
     let r_max = 0.5 * largest;
     let spacing = largest * LATTICE_GAP_FACTOR;
-    let size = extent(&region);
-    // Site k's sphere ends at min + 2 r_max + k spacing, which must not pass max.
-    let sites: [u64; 3] =
-        std::array::from_fn(|a| ((size[a] - largest) / spacing).floor() as u64 + 1);
-    let total = sites.iter().fold(1u64, |acc, &n| acc.saturating_mul(n));
+    let sites = lattice_sites(&region, largest);
     let mut next = 0;
     let mut blocked = 0u64;
     'sites: for k in 0..sites[2] {
@@ -173,24 +183,49 @@ pub fn place_lattice(
     if next == diameters.len() {
         return Ok(());
     }
+    Err(lattice_full(scene, key, group, &region, largest, blocked))
+}
+
+/// The sites of a simple cubic lattice of spheres of `largest` diameter on each axis of
+/// the region (at least 1: a narrower region is refused before).
+pub fn lattice_sites(region: &Region, largest: f64) -> [u64; 3] {
+    let size = extent(region);
+    let spacing = largest * LATTICE_GAP_FACTOR;
+    // Site k's sphere ends at min + 2 r_max + k spacing, which must not pass max.
+    std::array::from_fn(|a| (((size[a] - largest) / spacing).floor() as u64).saturating_add(1))
+}
+
+/// The refusal of a count above the lattice's sites at `largest` (also before the diameters
+/// are drawn, from the smallest: [`super::room`]), `blocked` of them taken by earlier groups.
+pub fn lattice_full(
+    scene: &Scene,
+    key: &str,
+    group: &ParticleGroup,
+    region: &Region,
+    largest: f64,
+    blocked: u64,
+) -> SceneError {
+    let sites = lattice_sites(region, largest);
+    let total = sites.iter().fold(1u64, |acc, &n| acc.saturating_mul(n));
+    let spacing = largest * LATTICE_GAP_FACTOR;
     let taken = if blocked > 0 {
         format!(", {blocked} of them taken by earlier groups' particles")
     } else {
         String::new()
     };
-    Err(out_of_range(
+    out_of_range(
         scene,
         format!("{key}.count"),
         group.count.to_string(),
         format!(
             "the region {} holds only {total} lattice sites ({} x {} x {} at spacing {} m){taken}; \
              lower {key}.count to at most {}, or enlarge {key}.region",
-            region_text(group, &region),
+            region_text(group, region),
             sites[0],
             sites[1],
             sites[2],
             number(spacing),
             total - blocked
         ),
-    ))
+    )
 }

@@ -5,8 +5,8 @@
 //! refused here with exit 2, not by an allocation failure.
 
 use crate::machine::{bytes_text, memory_bytes, BYTES_PER_PARTICLE};
-use crate::particles::insert::messages::{computed, out_of_range};
-use crate::particles::insert::placement::{LATTICE_GAP_FACTOR, RANDOM_FILL_LIMIT};
+use crate::particles::insert::messages::out_of_range;
+use crate::particles::insert::placement::{check_fill, lattice_full, lattice_sites};
 use crate::scene::validate::{number, vector};
 use crate::scene::{Diameter, DiameterDistributionKind, ParticleGroup, Placement, Region};
 use crate::scene::{Scene, SceneError};
@@ -67,8 +67,9 @@ fn smallest_diameter(group: &ParticleGroup) -> Option<f64> {
 }
 
 /// Refuses a count the region cannot hold even at the group's smallest diameter: above the
-/// random fill limit, or above the lattice sites at that diameter. Made before the
-/// diameters are drawn; placement checks the drawn sizes exactly.
+/// random fill limit, or above the lattice sites at that diameter (placement's own
+/// messages), and a diameter too small for double precision at the region's coordinates.
+/// Made before the diameters are drawn; placement checks the drawn sizes exactly.
 pub fn check_room(
     scene: &Scene,
     key: &str,
@@ -103,51 +104,21 @@ pub fn check_room(
         // Narrower than a particle: placement says so, by axis.
         return Ok(());
     }
-    let count = group.count as f64;
-    let region_text = format!("{} .. {}", vector(region.min), vector(region.max));
-    let (at_most, why) = match group.placement {
+    match group.placement {
         Placement::Random => {
-            let volume = size[0] * size[1] * size[2];
-            let solid = count * PI / 6.0 * d.powi(3);
-            let at_most = (RANDOM_FILL_LIMIT * volume / (PI / 6.0 * d.powi(3))).floor();
-            (
-                at_most,
-                format!(
-                    "{} particles of at least {} m take at least {} m^3 of solid in the {} m^3 of \
-                     the region {region_text}, a solid fraction of {:.3e}, above the limit \
-                     {RANDOM_FILL_LIMIT} of random placement",
-                    group.count,
-                    number(d),
-                    computed(solid),
-                    computed(volume),
-                    solid / volume
-                ),
-            )
+            // A lower bound of the solid: every sphere at the smallest diameter.
+            let solid = group.count as f64 * PI / 6.0 * d.powi(3);
+            check_fill(scene, key, group, region, solid)
         }
         Placement::Lattice => {
-            let spacing = d * LATTICE_GAP_FACTOR;
-            let sites: f64 = size
-                .iter()
-                .map(|s| ((s - d) / spacing).floor() + 1.0)
-                .product();
-            (
-                sites,
-                format!(
-                    "the region {region_text} holds at most {sites:.0} lattice sites at spacing {} m \
-                     (the smallest diameter {} m)",
-                    number(spacing),
-                    number(d)
-                ),
-            )
+            // An upper bound of the sites: the lattice at the smallest diameter.
+            let sites = lattice_sites(region, d);
+            let total = sites.iter().fold(1u64, |acc, &n| acc.saturating_mul(n));
+            if group.count as u64 <= total {
+                Ok(())
+            } else {
+                Err(lattice_full(scene, key, group, region, d, 0))
+            }
         }
-    };
-    if count <= at_most {
-        return Ok(());
     }
-    Err(out_of_range(
-        scene,
-        format!("{key}.count"),
-        group.count.to_string(),
-        format!("{why}; lower {key}.count to at most {at_most:.0}, or enlarge {key}.region"),
-    ))
 }

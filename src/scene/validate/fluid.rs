@@ -40,11 +40,14 @@ pub fn fluid_section(c: &Checker, scene: &Scene) -> Check {
         }
     }
     // Checked: [2^32, 2^32, 1] wraps to 0 cells in u64.
-    let total = f.cells.iter().try_fold(1u64, |acc, &n| acc.checked_mul(n as u64));
+    let total = f
+        .cells
+        .iter()
+        .try_fold(1u64, |acc, &n| acc.checked_mul(n as u64));
     if total.is_none_or(|t| t > 50_000_000) {
-        let product = total.map(|t| t.to_string()).unwrap_or_else(|| {
-            number(f.cells.iter().map(|&n| n as f64).product::<f64>())
-        });
+        let product = total
+            .map(|t| t.to_string())
+            .unwrap_or_else(|| number(f.cells.iter().map(|&n| n as f64).product::<f64>()));
         return Err(c.fail(
             "fluid.cells",
             format!("[{}, {}, {}]", f.cells[0], f.cells[1], f.cells[2]),

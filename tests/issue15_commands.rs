@@ -1,0 +1,177 @@
+//! The commands of issue 15 ("nothing bad gets in"), as written, from the repository's
+//! root: each is refused with exit 2 and a message naming the key or file, the value and
+//! what is valid, before any work starts, and without hanging (every command has a
+//! deadline: `/dev/zero` and `dem.threads = 1000000` used to hang).
+
+mod common;
+
+use common::{root, text};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+/// The fluidize binary with `args`, from the repository's root, killed after 60 s.
+fn fluidize_within(args: &[&str]) -> Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_fluidize"))
+        .args(args)
+        .current_dir(root())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run the fluidize binary");
+    let start = Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if start.elapsed() > Duration::from_secs(60) {
+            child.kill().unwrap();
+            panic!("fluidize {args:?} did not end within 60 s");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.wait_with_output().unwrap()
+}
+
+/// `fluidize check CASE --set SET` exits 2 naming every fragment, with no panic.
+fn refused(args: &[&str], fragments: &[&str]) {
+    let o = fluidize_within(args);
+    let err = text(&o.stderr);
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "{args:?}: exit {:?}\n{err}",
+        o.status
+    );
+    assert!(!err.contains("panicked"), "{args:?}: panic\n{err}");
+    for f in fragments {
+        assert!(
+            err.contains(f),
+            "{args:?}: stderr does not mention {f:?}:\n{err}"
+        );
+    }
+}
+
+fn check_set(case: &str, set: &str, fragments: &[&str]) {
+    let path = format!("cases/{case}.toml");
+    let mut all = vec![path.as_str()];
+    all.extend_from_slice(fragments);
+    refused(&["check", &path, "--set", set], &all);
+}
+
+#[test]
+fn item_1_a_huge_count_is_refused_before_allocating() {
+    check_set(
+        "restitution",
+        "particles.0.count=1000000000000",
+        &[
+            "key `particles.0.count` = 1000000000000",
+            "of memory",
+            "at most",
+        ],
+    );
+}
+
+#[test]
+fn item_2_a_nan_dem_step_is_refused() {
+    check_set(
+        "restitution",
+        "materials.glass.density=1e-300",
+        &[
+            "key `dem.time_step`",
+            "linear contact time evaluates to NaN s",
+            "not a positive finite time",
+        ],
+    );
+    check_set(
+        "restitution",
+        "particles.0.diameter=5e-324",
+        &["key `particles.0.diameter` = 5e-324", "double precision"],
+    );
+}
+
+#[test]
+fn item_3_a_cell_product_that_wraps_is_refused() {
+    check_set(
+        "settling_sphere",
+        "fluid.cells=[4294967296,4294967296,1]",
+        &[
+            "key `fluid.cells` = [4294967296, 4294967296, 1]",
+            "at most 5e7",
+        ],
+    );
+}
+
+#[test]
+fn item_4_saturating_step_counts_and_infinite_speed_bounds_are_refused() {
+    for (set, key) in [
+        ("scene.duration=1e300", "key `scene.duration` = 1e300"),
+        ("dem.time_step=1e-300", "key `dem.time_step` = 1e-300"),
+        (
+            "materials.glass.youngs_modulus=1e300",
+            "key `scene.duration` = 0.2",
+        ),
+    ] {
+        check_set(
+            "restitution",
+            set,
+            &[key, "more than the 1e12 a run can take"],
+        );
+    }
+    for (set, key) in [
+        (
+            "scene.gravity=[0,0,-1e300]",
+            "key `scene.gravity` = [0, 0, -1e300]",
+        ),
+        (
+            "domain.max=[1e300,1e300,1e300]",
+            "key `domain.max` = [1e300, 1e300, 1e300]",
+        ),
+        (
+            "particles.0.velocity=[1e300,0,0]",
+            "key `particles.0.velocity` = [1e300, 0, 0]",
+        ),
+    ] {
+        check_set("restitution", set, &[key, "faster than light"]);
+    }
+}
+
+#[test]
+fn item_5_threads_beyond_the_machine_are_refused() {
+    check_set(
+        "restitution",
+        "dem.threads=1000000",
+        &["key `dem.threads` = 1000000", "cores; at most", "per core"],
+    );
+    let o = fluidize_within(&["check", "cases/restitution.toml", "--set", "dem.threads=2"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+}
+
+#[test]
+fn item_6_devices_and_directories_are_not_read() {
+    refused(
+        &["check", "/dev/zero"],
+        &["/dev/zero: cannot read the scene file: not a regular file (a character device)"],
+    );
+    refused(
+        &["check", "cases"],
+        &["cases: cannot read the scene file", "(a directory)"],
+    );
+}
+
+#[test]
+fn item_6_a_particle_file_that_is_a_device_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("s.toml");
+    std::fs::write(
+        &scene,
+        "[scene]\nname = \"s\"\nduration = 0.1\n[domain]\nmin = [0.0, 0.0, 0.0]\nmax = [0.1, 0.1, 0.1]\n\
+         [materials.glass]\ndensity = 2500.0\nyoungs_modulus = 1e7\npoisson_ratio = 0.3\nrestitution = 0.9\n\
+         [[particles]]\nmaterial = \"glass\"\nfile = \"/dev/zero\"\n",
+    )
+    .unwrap();
+    refused(
+        &["check", scene.to_str().unwrap()],
+        &[
+            "key `particles.0.file`",
+            "/dev/zero",
+            "not a regular file (a character device)",
+        ],
+    );
+}
