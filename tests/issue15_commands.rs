@@ -175,3 +175,84 @@ fn item_6_a_particle_file_that_is_a_device_is_refused() {
         ],
     );
 }
+
+#[test]
+fn item_7_a_cylinder_narrower_than_the_particle_is_refused_by_run_and_check() {
+    let wall = "walls=[{type=\"cylinder\",point=[0,0,0],axis=[0,0,1],radius=0.001}]";
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    for args in [
+        vec!["check", "cases/restitution.toml", "--set", wall],
+        vec![
+            "run",
+            "cases/restitution.toml",
+            "--set",
+            wall,
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    ] {
+        refused(
+            &args,
+            &[
+                "key `particles.0.region`",
+                "starts against walls.0 (a cylinder of radius 0.001 m",
+                "smaller than the particle's radius 0.005 m",
+            ],
+        );
+    }
+    assert!(
+        !out.join("summary.json").exists(),
+        "a refused run wrote a summary"
+    );
+}
+
+#[test]
+fn item_8_particles_behind_a_plane_wall_are_refused_by_check() {
+    check_set(
+        "restitution",
+        "walls=[{type=\"plane\",point=[0,0,0.08],normal=[0,0,1]}]",
+        &[
+            "particle 0 of particles.0",
+            "walls.0 (a plane through [0, 0, 0.08]",
+            "behind the plane",
+        ],
+    );
+}
+
+#[test]
+fn item_8_a_failed_run_says_what_it_wrote() {
+    // A step far above the stable one, run anyway: the run-time checks stop it.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = fluidize_within(&[
+        "run",
+        "cases/restitution.toml",
+        "--set",
+        "dem.time_step=4e-3",
+        "--set",
+        "dem.allow_unstable_step=true",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    let mut names: Vec<String> = std::fs::read_dir(&out)
+        .map(|d| {
+            d.map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+                .collect()
+        })
+        .unwrap_or_default();
+    names.sort();
+    if names.is_empty() {
+        assert!(err.contains("nothing was written to"), "{err}");
+    } else {
+        let said = format!(
+            "output so far kept in {}: {}",
+            out.display(),
+            names.join(", ")
+        );
+        assert!(err.contains(&said), "{said:?} not in\n{err}");
+    }
+}

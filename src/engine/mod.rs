@@ -26,7 +26,7 @@ use crate::output::OutputError;
 use crate::particles::DemError;
 use crate::plan::Plan;
 use crate::stability::Failure;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// How a run is carried out (not physics: that is the plan's).
 #[derive(Debug, Clone, Default)]
@@ -132,7 +132,7 @@ impl std::str::FromStr for ParticleBackend {
 /// Why a run failed. Exit code 1.
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
-    #[error("{source} (output so far kept in {})", out_dir.display())]
+    #[error("{source} ({})", kept(out_dir))]
     Dem {
         #[source]
         source: DemError,
@@ -142,7 +142,7 @@ pub enum RunError {
     Output(#[from] OutputError),
     #[error("restart from {}: {reason}", path.display())]
     Restart { path: PathBuf, reason: String },
-    #[error("{source} (output so far kept in {})", out_dir.display())]
+    #[error("{source} ({})", kept(out_dir))]
     Liggghts {
         #[source]
         source: Box<LibraryError>,
@@ -152,17 +152,40 @@ pub enum RunError {
     #[error("{0}")]
     Unsupported(String),
     /// The engine's own checks between steps found the run diverging. Exit code 1.
-    #[error("{} (output so far kept in {})", failure.message, out_dir.display())]
+    #[error("{} ({})", failure.message, kept(out_dir))]
     Unstable {
         failure: Box<Failure>,
         out_dir: PathBuf,
     },
-    #[error("{source} (output so far kept in {})", out_dir.display())]
+    #[error("{source} ({})", kept(out_dir))]
     Fluid {
         #[source]
         source: Box<FluidError>,
         out_dir: PathBuf,
     },
+}
+
+/// What a failed run's directory holds, as its message says it: the files kept, or that
+/// nothing was written (a run that fails at its first step).
+fn kept(out_dir: &Path) -> String {
+    let mut names: Vec<String> = std::fs::read_dir(out_dir)
+        .map(|entries| {
+            entries
+                .filter_map(|e| e.ok())
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .collect()
+        })
+        .unwrap_or_default();
+    names.sort();
+    if names.is_empty() {
+        format!("nothing was written to {}", out_dir.display())
+    } else {
+        format!(
+            "output so far kept in {}: {}",
+            out_dir.display(),
+            names.join(", ")
+        )
+    }
 }
 
 /// File names in the output directory.

@@ -4,9 +4,10 @@
 //! and coupling, and the output schedule. `fluidize check` prints it; the engine builds
 //! only its stages.
 //!
-//! One file per room: [`effects`], the [`checked`] conversions of derived numbers, [`materials`], [`walls`], [`contact`], [`limits`],
+//! One file per room: [`effects`], [`materials`], [`walls`], [`contact`], [`limits`],
 //! [`dem`], [`fluid`], [`coupling`], [`solid_regions`], [`output`], [`error`], the whole
-//! [`scene_plan`] and its [`report`].
+//! [`scene_plan`] and its [`report`]; the [`checked`] conversions every derived number goes
+//! through, and where the particles start against the walls ([`wall_start`]).
 
 pub mod checked;
 pub mod contact;
@@ -21,6 +22,7 @@ pub mod output;
 pub mod report;
 pub mod scene_plan;
 pub mod solid_regions;
+pub mod wall_start;
 pub mod walls;
 
 pub use contact::ContactPlan;

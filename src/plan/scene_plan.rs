@@ -3,7 +3,7 @@
 //! stability bounds, bodies and clumps).
 
 use crate::particles::insert::clumps::insert_clumps;
-use crate::particles::insert::groups::insert_particles;
+use crate::particles::insert::groups::insert_groups;
 use crate::particles::InitialParticles;
 use crate::plan::checked;
 use crate::plan::contact::contact_plan;
@@ -14,6 +14,7 @@ use crate::plan::error::PlanError;
 use crate::plan::fluid::{fluid_plan, FluidPlan};
 use crate::plan::materials::{material_table, MaterialTable};
 use crate::plan::output::OutputPlan;
+use crate::plan::wall_start::check_start;
 use crate::plan::walls::{walls, Wall};
 use crate::scene::{FaceKind, MetricName, Scene};
 use crate::vec3::{self, Vec3};
@@ -58,8 +59,9 @@ pub struct Plan {
 impl Plan {
     /// Derives the plan of a validated scene (this inserts the particles).
     pub fn new(scene: &Scene) -> Result<Plan, PlanError> {
-        let bed = insert_particles(scene)?;
+        let (bed, starts) = insert_groups(scene)?;
         let materials = material_table(scene);
+        check_start(scene, &walls(scene, &materials), &bed, &starts)?;
         let (mut initial, left_out) =
             crate::bodies::with_bodies(scene, bed, |name| materials.index(name).unwrap_or(0));
         let clumps = insert_clumps(scene, &mut initial, &materials)?;

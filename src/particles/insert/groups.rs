@@ -13,6 +13,12 @@ use crate::scene::{Placement, Region, Scene, SceneError};
 
 /// Inserts every group of the scene, in order. Errors name the group's keys.
 pub fn insert_particles(scene: &Scene) -> Result<InitialParticles, SceneError> {
+    insert_groups(scene).map(|(particles, _)| particles)
+}
+
+/// As [`insert_particles`], with the first row of each group (for messages naming a
+/// group).
+pub fn insert_groups(scene: &Scene) -> Result<(InitialParticles, Vec<usize>), SceneError> {
     check_memory(scene)?;
     let mut out = InitialParticles::default();
     let mut group_starts = Vec::with_capacity(scene.particles.len());
@@ -54,7 +60,7 @@ pub fn insert_particles(scene: &Scene) -> Result<InitialParticles, SceneError> {
         out.angular_velocity.resize(n, group.angular_velocity);
         out.material.resize(n, material);
     }
-    Ok(out)
+    Ok((out, group_starts))
 }
 
 /// Index of a material in the scene's (alphabetical) `materials` order.

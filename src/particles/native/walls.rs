@@ -23,12 +23,36 @@ pub fn contact(wall: &WallGeometry, x: Vec3, r: f64) -> Option<(f64, Vec3)> {
             let radial = vec3::from_axis(x, point, axis);
             let rho = vec3::norm(radial);
             let overlap = r - (radius - rho);
-            if overlap <= 0.0 || rho == 0.0 {
+            if overlap <= 0.0 {
                 return None;
+            }
+            if rho == 0.0 {
+                // On the axis every radial direction is as near, and the overlap r - radius
+                // is positive only for a sphere wider than the cylinder, which the plan
+                // refuses (plan::wall_start). Should one get here (a restart, a file) the
+                // wall pushes along a fixed direction perpendicular to the axis instead of
+                // being ignored.
+                return Some((overlap, across(axis)));
             }
             Some((overlap, vec3::scale(radial, -1.0 / rho)))
         }
     }
+}
+
+/// A unit vector perpendicular to the unit `axis`: its cross product with the coordinate
+/// axis least aligned with it.
+fn across(axis: Vec3) -> Vec3 {
+    let a = axis.map(f64::abs);
+    let k = if a[0] <= a[1] && a[0] <= a[2] {
+        0
+    } else if a[1] <= a[2] {
+        1
+    } else {
+        2
+    };
+    let mut e = [0.0; 3];
+    e[k] = 1.0;
+    vec3::normalize(vec3::cross(axis, e))
 }
 
 /// Signed distance from the sphere's surface to the wall (negative when overlapping), m.
@@ -194,5 +218,26 @@ mod tests {
         assert!((d - 0.05).abs() < 1e-12);
         assert!((n[0] + 1.0).abs() < 1e-15);
         assert!((gap(&w, [0.5, 0.0, 0.0], 0.1) - 0.4).abs() < 1e-15);
+    }
+
+    #[test]
+    fn a_sphere_on_the_axis_of_a_narrower_cylinder_is_pushed_not_ignored() {
+        let axis = vec3::normalize([1.0, 1.0, 1.0]);
+        let w = WallGeometry::Cylinder {
+            point: [0.0; 3],
+            axis,
+            radius: 0.001,
+        };
+        let (d, n) = contact(&w, [0.2, 0.2, 0.2], 0.005).unwrap();
+        assert!((d - 0.004).abs() < 1e-15);
+        assert!((vec3::norm(n) - 1.0).abs() < 1e-15);
+        assert!(vec3::dot(n, axis).abs() < 1e-15);
+        // Wide enough: no contact on the axis.
+        let wide = WallGeometry::Cylinder {
+            point: [0.0; 3],
+            axis,
+            radius: 0.01,
+        };
+        assert!(contact(&wide, [0.0; 3], 0.005).is_none());
     }
 }
