@@ -256,3 +256,33 @@ fn item_8_a_failed_run_says_what_it_wrote() {
         assert!(err.contains(&said), "{said:?} not in\n{err}");
     }
 }
+
+#[test]
+fn item_17_bench_with_its_default_relative_output_directory() {
+    // `fluidize bench CASE` as the README gives it, from another working directory (a
+    // temporary one) so that the default `out/bench` is relative: the LIGGGHTS runs (when
+    // installed) get absolute paths, although they run in out/bench/liggghts.
+    let cwd = tempfile::tempdir().unwrap();
+    let case = root().join("cases/bench_pour.toml");
+    let o = Command::new(env!("CARGO_BIN_EXE_fluidize"))
+        .args([
+            "bench",
+            case.to_str().unwrap(),
+            "--set",
+            "scene.duration=0.001",
+            "--threads",
+            "1",
+        ])
+        .current_dir(cwd.path())
+        .output()
+        .unwrap();
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(cwd.path().join("out/bench/bench.json").is_file(), "{err}");
+    if err.contains("liggghts:") {
+        assert!(
+            cwd.path().join("out/bench/liggghts/log.liggghts").is_file(),
+            "{err}"
+        );
+    }
+}

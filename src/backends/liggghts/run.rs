@@ -104,6 +104,18 @@ pub fn run_liggghts(deck: &DeckFiles, workdir: &Path) -> Result<LiggghtsRun, Lig
         path: workdir.to_path_buf(),
         source,
     })?;
+    // Absolute: LIGGGHTS runs in `workdir`, so a relative `-log workdir/log.liggghts` would
+    // point below it (the README's `fluidize bench` with its default out/bench did).
+    let workdir = &std::path::absolute(workdir).map_err(|source| LiggghtsError::Io {
+        action: "resolving the working directory",
+        path: workdir.to_path_buf(),
+        source,
+    })?;
+    let input = &std::path::absolute(&deck.input).map_err(|source| LiggghtsError::Io {
+        action: "resolving the input script",
+        path: deck.input.clone(),
+        source,
+    })?;
     let log = workdir.join(LOG_FILE);
     let screen_path = workdir.join(STDOUT_FILE);
     // A stale log from an earlier run must not be read as this run's.
@@ -130,7 +142,7 @@ pub fn run_liggghts(deck: &DeckFiles, workdir: &Path) -> Result<LiggghtsRun, Lig
     let mut command = Command::new(&exe);
     command
         .arg("-in")
-        .arg(&deck.input)
+        .arg(input)
         .arg("-log")
         .arg(&log)
         .current_dir(workdir)
@@ -140,7 +152,7 @@ pub fn run_liggghts(deck: &DeckFiles, workdir: &Path) -> Result<LiggghtsRun, Lig
     let shown = format!(
         "{} -in {} -log {}",
         exe.display(),
-        deck.input.display(),
+        input.display(),
         log.display()
     );
     let start = Instant::now();

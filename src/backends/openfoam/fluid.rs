@@ -81,6 +81,7 @@ pub fn openfoam_env(cmd: &mut Command) {
 /// Runs an OpenFOAM utility in `case` with its output in `case/log.NAME`.
 pub fn run_utility(name: &str, case: &Path, args: &[&str]) -> Result<(), OpenFoamError> {
     let program = find_utility(name)?;
+    let case = &std::path::absolute(case).map_err(|e| OpenFoamError::io(case, e))?;
     let log = case.join(format!("log.{name}"));
     let out = std::fs::File::create(&log).map_err(|e| OpenFoamError::io(&log, e))?;
     let err = out.try_clone().map_err(|e| OpenFoamError::io(&log, e))?;
@@ -124,6 +125,8 @@ impl SolverProcess {
         log: &Path,
         segment: Segment,
     ) -> Result<SolverProcess, OpenFoamError> {
+        // Absolute, as `PWD` is: the solver runs in `dir`.
+        let dir = &std::path::absolute(dir).map_err(|e| OpenFoamError::io(dir, e))?;
         let out = std::fs::File::create(log).map_err(|e| OpenFoamError::io(log, e))?;
         let err = out.try_clone().map_err(|e| OpenFoamError::io(log, e))?;
         let mut cmd = Command::new(program);
@@ -297,7 +300,10 @@ impl OpenFoamFluid {
         opts: &OpenFoamOptions,
     ) -> Result<OpenFoamFluid, OpenFoamError> {
         let solver = find_program("fluidizeFoam")?;
+        // Absolute: the solver runs in the case and gets it as `-case` too.
         let case_dir = opts.run_dir.join("openfoam");
+        let case_dir =
+            std::path::absolute(&case_dir).map_err(|e| OpenFoamError::io(&case_dir, e))?;
         std::fs::create_dir_all(&case_dir).map_err(|e| OpenFoamError::io(&case_dir, e))?;
         write_case(config, dt, steps, &case_dir)?;
         run_utility("blockMesh", &case_dir, &[])?;

@@ -166,7 +166,10 @@ impl MeshFluid {
         opts: &OpenFoamOptions,
     ) -> Result<MeshFluid, OpenFoamError> {
         let solver = find_program("fluidizeFoam")?;
+        // Absolute: the solver runs in the case and gets it as `-case` too.
         let case_dir = opts.run_dir.join("openfoam");
+        let case_dir =
+            std::path::absolute(&case_dir).map_err(|e| OpenFoamError::io(&case_dir, e))?;
         let cells = prepare_case(config, source, dt, steps, &case_dir)?;
         let capacity = particles.max(1);
         let segment = match &opts.segment_dir {
