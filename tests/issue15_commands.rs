@@ -286,3 +286,71 @@ fn item_17_bench_with_its_default_relative_output_directory() {
         );
     }
 }
+
+/// A scene in `dir` whose one particle group is read from `file`.
+fn scene_with_file(dir: &std::path::Path, file: &str) -> std::path::PathBuf {
+    let scene = dir.join("s.toml");
+    std::fs::write(
+        &scene,
+        format!(
+            "[scene]\nname = \"s\"\nduration = 0.1\n[domain]\nmin = [0.0, 0.0, 0.0]\nmax = [0.1, 0.1, 0.1]\n\
+             [materials.glass]\ndensity = 2500.0\nyoungs_modulus = 1e7\npoisson_ratio = 0.3\nrestitution = 0.9\n\
+             [[particles]]\nmaterial = \"glass\"\nfile = \"{file}\"\n"
+        ),
+    )
+    .unwrap();
+    scene
+}
+
+#[test]
+fn item_16_a_particle_csv_with_a_byte_order_mark_reads_as_without() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("p.csv"),
+        "\u{feff}x,y,z,diameter\n0.05,0.05,0.05,0.01\n",
+    )
+    .unwrap();
+    let scene = scene_with_file(dir.path(), "p.csv");
+    let o = fluidize_within(&["check", scene.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+}
+
+#[test]
+fn item_16_an_output_directory_that_cannot_be_used_names_out() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("a-file");
+    std::fs::write(&file, "").unwrap();
+    let under_file = file.join("x");
+    for (out, why) in [
+        (file.to_str().unwrap(), "it exists and is not a directory"),
+        (under_file.to_str().unwrap(), "cannot create the directory"),
+    ] {
+        for command in ["run", "compare"] {
+            refused(
+                &[command, "cases/restitution.toml", "--quiet", "--out", out],
+                &[&format!("--out {out}: {why}")],
+            );
+        }
+    }
+}
+
+#[test]
+fn item_16_a_negative_stop_after_names_the_flag() {
+    refused(
+        &["run", "cases/restitution.toml", "--stop-after", "-5"],
+        &["invalid value '-5' for '--stop-after <STEPS>'"],
+    );
+}
+
+#[test]
+fn item_16_the_speed_not_the_interval_is_blamed_when_one_step_is_too_long() {
+    check_set(
+        "settling_sphere",
+        "fluid.initial_velocity=[0,0,1e7]",
+        &[
+            "key `fluid.initial_velocity` = [0, 0, 1e7]",
+            "even one DEM step",
+            "lower the speed",
+        ],
+    );
+}

@@ -39,6 +39,7 @@ pub fn bench(args: BenchArgs) -> Result<(), CliError> {
     let out = args
         .out
         .unwrap_or_else(|| PathBuf::from("out").join("bench"));
+    crate::cli::out_dir::prepare("--out", &out)?;
     if !args.no_dem {
         let report = dem::run(&args.case, &args.set, &args.threads, &args.liggghts, &out).map_err(
             |source| CliError::Bench {

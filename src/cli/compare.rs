@@ -63,6 +63,7 @@ pub fn compare(args: CompareArgs) -> Result<(), CliError> {
     let dir = args
         .out
         .unwrap_or_else(|| PathBuf::from("out").join(&plan.name).join("compare"));
+    crate::cli::out_dir::prepare("--out", &dir)?;
     let failed = |source| CliError::Compare {
         case: args.case.clone(),
         source: Box::new(source),

@@ -20,6 +20,13 @@ pub enum CliError {
     /// `--particles` or `--fluid` names no side. Exit code 2.
     #[error("{flag} {message}")]
     Side { flag: &'static str, message: String },
+    /// An output directory that cannot be created or written. Exit code 2.
+    #[error("{flag} {}: {reason}", path.display())]
+    OutDir {
+        flag: &'static str,
+        path: PathBuf,
+        reason: String,
+    },
     /// An external fluid side asked for a scene without a fluid. Exit code 2.
     #[error(
         "--fluid {side}: {} has no [fluid] section, so there is no fluid to run",
@@ -98,6 +105,7 @@ impl CliError {
         match self {
             CliError::Case(_)
             | CliError::Side { .. }
+            | CliError::OutDir { .. }
             | CliError::NoFluidToRun { .. }
             | CliError::CompareUsage { .. }
             | CliError::ExportNoFluid { .. }

@@ -8,6 +8,7 @@ pub mod compare;
 pub mod error;
 pub mod export;
 pub mod models;
+pub mod out_dir;
 pub mod run;
 pub mod study;
 

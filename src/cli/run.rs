@@ -23,7 +23,7 @@ pub struct RunArgs {
     #[arg(long, value_name = "CHECKPOINT")]
     restart: Option<PathBuf>,
     /// Stop after this many DEM steps (writing a checkpoint), e.g. to restart later.
-    #[arg(long, value_name = "STEPS")]
+    #[arg(long, value_name = "STEPS", allow_negative_numbers = true)]
     stop_after: Option<u64>,
     /// Particle side: `native`, `liggghts` (LIGGGHTS 3.8 in-process) or `liggghts-files`
     /// (the stock liggghts binary, coupled through files).
@@ -58,6 +58,7 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
     let out_dir = args
         .out
         .unwrap_or_else(|| PathBuf::from("out").join(&plan.name));
+    crate::cli::out_dir::prepare("--out", &out_dir)?;
     let opts = RunOptions {
         out_dir: out_dir.clone(),
         quiet: args.quiet,

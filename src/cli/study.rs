@@ -37,6 +37,9 @@ pub struct StudyArgs {
 
 /// Runs the study and prints its table.
 pub fn study(args: StudyArgs) -> Result<(), CliError> {
+    if let Some(out) = &args.out {
+        crate::cli::out_dir::prepare("--out", out)?;
+    }
     let opts = StudyOptions {
         case: args.case,
         vary: args.vary,

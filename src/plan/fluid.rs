@@ -134,7 +134,7 @@ pub fn fluid_plan(
     // Limits of the CFD step.
     let dx_min = grid.spacing.iter().cloned().fold(f64::INFINITY, f64::min);
     let reference_speed = inlet_speed.max(vec3::norm(f.initial_velocity));
-    let (key, value) = if vec3::norm(f.initial_velocity) >= inlet_speed {
+    let (speed_key, speed_value) = if vec3::norm(f.initial_velocity) >= inlet_speed {
         ("fluid.initial_velocity", vector(f.initial_velocity))
     } else {
         (
@@ -144,8 +144,8 @@ pub fn fluid_plan(
     };
     checked::speed(
         scene,
-        key,
-        value,
+        speed_key,
+        speed_value.clone(),
         "the fluid's reference speed (largest inlet or initial)",
         reference_speed,
     )?;
@@ -257,6 +257,19 @@ pub fn fluid_plan(
                 "fluid.time_step",
                 format!("{dt:e} s"),
                 format!("dt <= {:.4e} s", MAX_CFL * cfl_limit),
+            )
+        } else if MAX_CFL * cfl_limit < dem.dt {
+            // Not even one DEM step per CFD step is short enough: the speed is to blame,
+            // not the interval.
+            (
+                speed_key,
+                speed_value,
+                format!(
+                    "even one DEM step of {:.6e} s per CFD step is too long at this speed \
+                     (dt <= {:.4e} s would be needed): lower the speed, or coarsen the cells",
+                    dem.dt,
+                    MAX_CFL * cfl_limit
+                ),
             )
         } else {
             (
