@@ -83,7 +83,7 @@ fn completed() -> String {
 }
 
 impl Summary {
-    /// Writes pretty-printed JSON atomically (`<path>.tmp`, then rename).
+    /// Writes pretty-printed JSON atomically (a uniquely named temporary, then rename).
     pub fn write(&self, path: &Path) -> Result<(), OutputError> {
         let mut text = serde_json::to_string_pretty(self)
             .map_err(|e| io_error(path, format!("cannot serialise the summary: {e}")))?;
