@@ -354,3 +354,38 @@ fn item_16_the_speed_not_the_interval_is_blamed_when_one_step_is_too_long() {
         ],
     );
 }
+
+#[test]
+fn item_10_an_unstable_step_that_gains_energy_stops_with_a_diagnosis() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = fluidize_within(&[
+        "run",
+        "cases/restitution.toml",
+        "--set",
+        "dem.time_step=8e-4",
+        "--set",
+        "dem.allow_unstable_step=true",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "it completed:\n{err}");
+    assert!(
+        err.contains("the mechanical energy (kinetic + potential + elastic) rose to"),
+        "{err}"
+    );
+    assert!(err.contains("a scene whose energy cannot grow"), "{err}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["status"], "failed", "{summary}");
+    assert_eq!(summary["failure"]["kind"], "energy_growth", "{summary}");
+    // The check is printed by `check`, and a stable step completes.
+    let o = fluidize_within(&["check", "cases/restitution.toml"]);
+    assert!(
+        text(&o.stdout).contains("mechanical energy          at most"),
+        "{}",
+        text(&o.stdout)
+    );
+}

@@ -203,6 +203,21 @@ pub fn of_fluid(e: &FluidError, plan: &Plan, grid: Option<&Grid>) -> Failure {
     f
 }
 
+/// The engine's energy check of a DEM-only chunk, in scenes whose energy cannot grow.
+pub fn check_energy(side: &dyn crate::particles::ParticleSide, plan: &Plan) -> Option<Failure> {
+    let bound = plan.stability.energy.as_ref()?;
+    let elastic = side.diagnostics().elastic_energy;
+    crate::stability::energy::check_energy(
+        bound,
+        side.state(),
+        plan.gravity,
+        elastic,
+        side.time(),
+        plan.dem.dt,
+        plan.dem.fraction_of_limit,
+    )
+}
+
 /// The engine's check of any particle side after a chunk: the plan's speed bound.
 pub fn check_particles(s: &ParticleState, plan: &Plan, time: f64) -> Option<Failure> {
     let bound = plan.stability.speed.value;

@@ -116,15 +116,27 @@ pub struct StabilityBounds {
     pub speed: SpeedBound,
     /// Overlap as a fraction of the smaller radius (the native DEM's check).
     pub overlap_fraction: f64,
+    /// The energy check, in scenes whose energy cannot grow ([`crate::stability::energy`]).
+    pub energy: Option<crate::stability::energy::EnergyBound>,
 }
 
 impl StabilityBounds {
     /// Lines for `fluidize check`.
     pub fn report(&self) -> String {
-        format!(
+        let mut text = format!(
             "run-time stability checks (the run stops with a diagnosis and a checkpoint):\n  speed bound                {:.4e} m/s   {}\n  overlap bound              {:.2} of the smaller radius\n  non-finite values          any position, velocity or fluid field\n",
             self.speed.value, self.speed.detail, self.overlap_fraction
-        )
+        );
+        if let Some(e) = &self.energy {
+            let _ = writeln!(
+                text,
+                "  mechanical energy          at most {:.4e} J: the initial {:.4e} J x (1 + {}), as nothing in the scene adds energy",
+                e.initial * (1.0 + crate::stability::energy::ENERGY_GROWTH_TOLERANCE),
+                e.initial,
+                crate::stability::energy::ENERGY_GROWTH_TOLERANCE
+            );
+        }
+        text
     }
 }
 
@@ -183,6 +195,7 @@ pub fn plan_bounds(
     StabilityBounds {
         speed,
         overlap_fraction: OVERLAP_LIMIT,
+        energy: crate::stability::energy::energy_bound(scene, initial, materials, fluid.is_some()),
     }
 }
 

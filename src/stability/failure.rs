@@ -39,7 +39,8 @@ pub struct BrokenLimit {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 pub struct Failure {
     /// `non_finite`, `speed_bound`, `overlap`, `left_domain`, `fluid_non_finite`,
-    /// `fluid_courant`, `fluid_speed_bound`, `pressure_not_converged`, `backend`.
+    /// `fluid_courant`, `fluid_speed_bound`, `pressure_not_converged`, `energy_growth`,
+    /// `backend`.
     pub kind: String,
     /// Simulated time of the failure, s.
     #[serde(with = "crate::output::finite_or_null")]

@@ -4,11 +4,12 @@
 //! on stderr and in summary.json (`status = "failed"`, `failure`).
 //!
 //! One file each: the plan's [`bounds`] (speed and overlap) and the first particle or cell
-//! beyond them, the coupling's [`balances`], the [`run_checks`] summary.json records, the
+//! beyond them, the coupling's [`balances`], the [`energy`] check of scenes whose energy cannot grow, the [`run_checks`] summary.json records, the
 //! [`failure`] diagnosis with its advice, and the plan-time [`explicit_exchange`] check.
 
 pub mod balances;
 pub mod bounds;
+pub mod energy;
 pub mod explicit_exchange;
 pub mod failure;
 pub mod run_checks;

@@ -26,6 +26,9 @@ impl Run<'_> {
         }
         self.checks.step();
         self.checks.particles(dem.side().state());
+        if let Some(f) = failure::check_energy(dem.side(), plan) {
+            return self.stop(f, None);
+        }
         if let Some(f) = self.check_particle_side() {
             return self.stop(f, None);
         }
