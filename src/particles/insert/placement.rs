@@ -65,7 +65,7 @@ fn region_text(group: &ParticleGroup, region: &Region) -> String {
 }
 
 /// Refuses random placement of `solid` m^3 of spheres above [`RANDOM_FILL_LIMIT`] of the
-/// region (also before the diameters are drawn, from the smallest: [`super::room`]).
+/// region (also before the diameters are drawn, from the smallest, in room.rs).
 pub fn check_fill(
     scene: &Scene,
     key: &str,
@@ -196,7 +196,7 @@ pub fn lattice_sites(region: &Region, largest: f64) -> [u64; 3] {
 }
 
 /// The refusal of a count above the lattice's sites at `largest` (also before the diameters
-/// are drawn, from the smallest: [`super::room`]), `blocked` of them taken by earlier groups.
+/// are drawn, from the smallest, in room.rs), `blocked` of them taken by earlier groups.
 pub fn lattice_full(
     scene: &Scene,
     key: &str,

@@ -83,7 +83,8 @@ pub fn check_room(
     let reach = (0..3)
         .map(|a| region.min[a].abs().max(region.max[a].abs()).max(size[a]))
         .fold(0.0, f64::max);
-    if !(reach / d <= MAX_REACH_PER_DIAMETER) {
+    let per_diameter = reach / d;
+    if per_diameter.is_nan() || per_diameter > MAX_REACH_PER_DIAMETER {
         return Err(out_of_range(
             scene,
             format!("{key}.diameter"),
