@@ -228,7 +228,8 @@ mod tests {
             axis,
             radius: 0.001,
         };
-        let (d, n) = contact(&w, [0.2, 0.2, 0.2], 0.005).unwrap();
+        // Exactly on the axis (its point): rho = 0.
+        let (d, n) = contact(&w, [0.0; 3], 0.005).unwrap();
         assert!((d - 0.004).abs() < 1e-15);
         assert!((vec3::norm(n) - 1.0).abs() < 1e-15);
         assert!(vec3::dot(n, axis).abs() < 1e-15);
