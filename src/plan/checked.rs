@@ -53,8 +53,8 @@ pub fn step_count(
 }
 
 /// `interval / step` rounded, at least 1, as a count of steps between two events (samples,
-/// checkpoints): refused when not finite; a count beyond the run's steps means the event
-/// never comes, which is kept as `u64::MAX` only when the ratio exceeds it.
+/// checkpoints): refused when not finite or above [`MAX_STEPS`] (a count beyond the run's
+/// own steps is accepted: the event never comes).
 pub fn every(scene: &Scene, key: &str, interval: f64, step: f64) -> Result<u64, PlanError> {
     let ratio = (interval / step).round().max(1.0);
     if ratio.is_finite() && ratio <= MAX_STEPS as f64 {
@@ -93,28 +93,6 @@ pub fn check_limit(
             limit.name,
             number(limit.value),
             limit.detail
-        ),
-    ))
-}
-
-/// Refuses a derived quantity that is not finite, naming the key it came from.
-pub fn finite(
-    scene: &Scene,
-    key: &str,
-    value: String,
-    what: &str,
-    x: f64,
-) -> Result<f64, PlanError> {
-    if x.is_finite() {
-        return Ok(x);
-    }
-    Err(refuse(
-        scene,
-        key,
-        value,
-        format!(
-            "{what} evaluates to {}: every number a run uses must be finite; give physical values",
-            number(x)
         ),
     ))
 }
