@@ -24,7 +24,7 @@ pub struct RunArgs {
     restart: Option<PathBuf>,
     /// Stop after this many DEM steps (writing a checkpoint), e.g. to restart later; with a
     /// fluid, at the first CFD step boundary at or after them.
-    #[arg(long, value_name = "STEPS")]
+    #[arg(long, value_name = "STEPS", allow_negative_numbers = true)]
     stop_after: Option<u64>,
     /// Particle side: `native`, `liggghts` (LIGGGHTS 3.8 in-process) or `liggghts-files`
     /// (the stock liggghts binary, coupled through files).
@@ -59,6 +59,7 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
     let out_dir = args
         .out
         .unwrap_or_else(|| PathBuf::from("out").join(&plan.name));
+    crate::cli::out_dir::prepare("--out", &out_dir)?;
     let opts = RunOptions {
         out_dir: out_dir.clone(),
         quiet: args.quiet,

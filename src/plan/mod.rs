@@ -6,8 +6,10 @@
 //!
 //! One file per room: [`effects`], [`materials`], [`walls`], [`contact`], [`limits`],
 //! [`dem`], [`fluid`], [`coupling`], [`solid_regions`], [`output`], [`error`], the whole
-//! [`scene_plan`] and its [`report`].
+//! [`scene_plan`] and its [`report`]; the [`checked`] conversions every derived number goes
+//! through, and where the particles start against the walls ([`wall_start`]).
 
+pub mod checked;
 pub mod contact;
 pub mod coupling;
 pub mod dem;
@@ -20,6 +22,7 @@ pub mod output;
 pub mod report;
 pub mod scene_plan;
 pub mod solid_regions;
+pub mod wall_start;
 pub mod walls;
 
 pub use contact::ContactPlan;

@@ -3,8 +3,9 @@
 //! stability bounds, bodies and clumps).
 
 use crate::particles::insert::clumps::insert_clumps;
-use crate::particles::insert::groups::insert_particles;
+use crate::particles::insert::groups::insert_groups;
 use crate::particles::InitialParticles;
+use crate::plan::checked;
 use crate::plan::contact::contact_plan;
 use crate::plan::coupling::CouplingPlan;
 use crate::plan::dem::{dem_plan, DemPlan};
@@ -13,6 +14,7 @@ use crate::plan::error::PlanError;
 use crate::plan::fluid::{fluid_plan, FluidPlan};
 use crate::plan::materials::{material_table, MaterialTable};
 use crate::plan::output::OutputPlan;
+use crate::plan::wall_start::check_start;
 use crate::plan::walls::{walls, Wall};
 use crate::scene::{FaceKind, MetricName, Scene};
 use crate::vec3::{self, Vec3};
@@ -57,8 +59,9 @@ pub struct Plan {
 impl Plan {
     /// Derives the plan of a validated scene (this inserts the particles).
     pub fn new(scene: &Scene) -> Result<Plan, PlanError> {
-        let bed = insert_particles(scene)?;
+        let (bed, starts) = insert_groups(scene)?;
         let materials = material_table(scene);
+        check_start(scene, &walls(scene, &materials), &bed, &starts)?;
         let (mut initial, left_out) =
             crate::bodies::with_bodies(scene, bed, |name| materials.index(name).unwrap_or(0));
         let clumps = insert_clumps(scene, &mut initial, &materials)?;
@@ -137,12 +140,12 @@ impl Plan {
             Some(f) => f.dt,
             None => dem.dt,
         };
-        let sample_every = ((scene.output_interval() / master_dt).round() as u64).max(1);
-        let checkpoint_every = scene
-            .output
-            .checkpoint_interval
-            .map(|c| ((c / master_dt).round() as u64).max(1))
-            .unwrap_or(0);
+        let sample_every =
+            checked::every(scene, "output.interval", scene.output_interval(), master_dt)?;
+        let checkpoint_every = match scene.output.checkpoint_interval {
+            Some(c) => checked::every(scene, "output.checkpoint_interval", c, master_dt)?,
+            None => 0,
+        };
         let stability = crate::stability::bounds::plan_bounds(
             scene,
             &initial,
@@ -150,6 +153,13 @@ impl Plan {
             &dem,
             fluid.as_ref(),
         );
+        checked::speed(
+            scene,
+            "scene",
+            format!("{:?}", scene.scene.name),
+            &format!("the speed scale of the run ({})", stability.speed.detail),
+            stability.speed.scale,
+        )?;
         let observe_every_step = fluid.is_none()
             && scene.scene.metrics.iter().any(|m| {
                 matches!(
