@@ -264,7 +264,7 @@ fn fluidized_bed_pressure_drop_carries_the_buoyant_weight() {
     // carries its buoyant weight exactly, up to the bed's mean acceleration and the weight
     // that rests on the floor at any moment; bubbling makes the instantaneous drop swing by
     // about 10 %, and an average over 0.3 s (a few bubble periods) leaves a few percent
-    // (measured -0.25 % at 0.6 s, -1.6 % at 1 s).
+    // (measured -0.85 % at 0.6 s, +1.1 % at 1 s, -0.4 % at 2 s).
     assert!(
         e.abs() < 0.05,
         "dp {dp} Pa, weight {w} Pa: {:+.2} %",
