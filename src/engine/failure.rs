@@ -198,7 +198,12 @@ pub fn of_fluid(e: &FluidError, plan: &Plan, grid: Option<&Grid>) -> Failure {
                 source: "fluid.pressure_tolerance".into(),
             });
         }
-        _ => f.kind = "backend".into(),
+        _ => {
+            // An external solver that died, hung or refused: not an instability, so no
+            // advice about steps; its message carries the log's tail.
+            f.kind = "backend".into();
+            f.advice = "the fluid side failed outside the numerics: read the message and the solver's log it quotes (a killed or missing solver, a full disk, a bad case)".into();
+        }
     }
     f
 }
@@ -368,5 +373,28 @@ pub fn unstable(failure: Failure, out_dir: &std::path::Path) -> RunError {
     RunError::Unstable {
         failure: Box::new(failure),
         out_dir: out_dir.to_path_buf(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A killed external solver is diagnosed as a backend failure, with no advice about
+    /// time steps (issue 15: the advice for a killed solver talked about them).
+    #[test]
+    fn a_failed_external_fluid_gets_no_time_step_advice() {
+        let case =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/settling_sphere.toml");
+        let scene = crate::scene::load(&case, &[]).unwrap();
+        let plan = Plan::new(&scene).unwrap();
+        let e = FluidError::External {
+            side: "OpenFOAM",
+            message: "fluidizeFoam was killed by SIGKILL; log.fluidizeFoam ends with: ...".into(),
+        };
+        let f = of_fluid(&e, &plan, None);
+        assert_eq!(f.kind, "backend");
+        assert!(!f.advice.contains("time_step"), "{}", f.advice);
+        assert!(f.advice.contains("log"), "{}", f.advice);
     }
 }
