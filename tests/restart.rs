@@ -3,18 +3,14 @@
 //! series and the same VTK frames. A damaged checkpoint is refused with an error, never a
 //! panic.
 
+mod common;
+
 use fluidize::engine::{self, RunOptions, CHECKPOINT_FILE, PVD_FILE, TIME_SERIES_FILE};
 use fluidize::output::checkpoint::Checkpoint;
 use fluidize::plan::Plan;
 use fluidize::scene;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::Command;
-
-fn case(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("cases")
-        .join(format!("{name}.toml"))
-}
 
 const SHORT_PACKING: [&str; 3] = [
     "scene.duration=0.04",
@@ -23,17 +19,7 @@ const SHORT_PACKING: [&str; 3] = [
 ];
 
 fn packing_plan() -> Plan {
-    let o: Vec<String> = SHORT_PACKING.iter().map(|s| s.to_string()).collect();
-    let sc = scene::load(&case("packing"), &o).unwrap_or_else(|e| panic!("{e}"));
-    Plan::new(&sc).unwrap_or_else(|e| panic!("{e}"))
-}
-
-fn opts(dir: &Path) -> RunOptions {
-    RunOptions {
-        out_dir: dir.to_path_buf(),
-        quiet: true,
-        ..Default::default()
-    }
+    common::plan("packing", &SHORT_PACKING)
 }
 
 /// Sections of the final checkpoint that hold the particle and contact state.
@@ -62,10 +48,6 @@ fn bits(v: &[f64]) -> Vec<u64> {
     v.iter().map(|x| x.to_bits()).collect()
 }
 
-fn read(path: &Path) -> String {
-    std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
-}
-
 #[test]
 fn restarted_run_ends_bit_for_bit_where_the_uninterrupted_run_ends() {
     let plan = packing_plan();
@@ -80,16 +62,9 @@ fn restarted_run_ends_bit_for_bit_where_the_uninterrupted_run_ends() {
 
     let a = tempfile::tempdir().unwrap();
     let b = tempfile::tempdir().unwrap();
-    let sa = engine::run(&plan, &opts(a.path())).expect("uninterrupted run");
+    let sa = engine::run(&plan, &common::quiet(a.path())).expect("uninterrupted run");
 
-    let stopped = engine::run(
-        &plan,
-        &RunOptions {
-            stop_after_steps: Some(k),
-            ..opts(b.path())
-        },
-    )
-    .expect("run stopped after k steps");
+    let stopped = common::run_stopped(&plan, k, b.path());
     assert_eq!(stopped.steps.particles, k);
     let cp_b = b.path().join(CHECKPOINT_FILE);
     assert!(cp_b.exists(), "the stopped run left no checkpoint");
@@ -97,7 +72,7 @@ fn restarted_run_ends_bit_for_bit_where_the_uninterrupted_run_ends() {
         &plan,
         &RunOptions {
             restart: Some(cp_b.clone()),
-            ..opts(b.path())
+            ..common::quiet(b.path())
         },
     )
     .expect("restarted run");
@@ -142,16 +117,16 @@ fn restarted_run_ends_bit_for_bit_where_the_uninterrupted_run_ends() {
 
     // The same time series, row for row.
     let (ta, tb) = (
-        read(&a.path().join(TIME_SERIES_FILE)),
-        read(&b.path().join(TIME_SERIES_FILE)),
+        common::read(&a.path().join(TIME_SERIES_FILE)),
+        common::read(&b.path().join(TIME_SERIES_FILE)),
     );
     assert_eq!(ta.lines().count(), 1 + samples, "rows of the time series");
     assert_eq!(ta, tb, "timeseries.csv differs");
 
     // The same frames in the collection, and the same frame files.
     let (pa, pb) = (
-        read(&a.path().join(PVD_FILE)),
-        read(&b.path().join(PVD_FILE)),
+        common::read(&a.path().join(PVD_FILE)),
+        common::read(&b.path().join(PVD_FILE)),
     );
     assert_eq!(pa, pb, "particles.pvd differs");
     let frames: Vec<&str> = pa
@@ -171,10 +146,9 @@ fn restarted_run_ends_bit_for_bit_where_the_uninterrupted_run_ends() {
 
 /// A finished short run of the restitution case and its checkpoint.
 fn small_run() -> (tempfile::TempDir, Plan, PathBuf) {
-    let sc = scene::load(&case("restitution"), &["scene.duration=0.01".to_string()]).unwrap();
-    let plan = Plan::new(&sc).unwrap();
+    let plan = common::plan("restitution", &["scene.duration=0.01"]);
     let dir = tempfile::tempdir().unwrap();
-    engine::run(&plan, &opts(dir.path())).expect("short run");
+    engine::run(&plan, &common::quiet(dir.path())).expect("short run");
     let cp = dir.path().join(CHECKPOINT_FILE);
     assert!(cp.exists());
     (dir, plan, cp)
@@ -203,7 +177,7 @@ fn restart_from_a_damaged_checkpoint_is_an_error() {
             &plan,
             &RunOptions {
                 restart: Some(path.clone()),
-                ..opts(out.path())
+                ..common::quiet(out.path())
             },
         );
         let err = match result {
@@ -222,7 +196,7 @@ fn restart_from_a_damaged_checkpoint_is_an_error() {
         &plan,
         &RunOptions {
             restart: Some(missing.clone()),
-            ..opts(out.path())
+            ..common::quiet(out.path())
         },
     )
     .expect_err("a missing checkpoint was accepted")
@@ -247,7 +221,7 @@ fn restart_from_a_checkpoint_of_the_old_format_says_so() {
         &plan,
         &RunOptions {
             restart: Some(path.clone()),
-            ..opts(out.path())
+            ..common::quiet(out.path())
         },
     )
     .expect_err("a checkpoint of the old format was accepted")
@@ -267,7 +241,7 @@ fn cli_restart_from_a_damaged_checkpoint_fails_cleanly() {
     let out = tempfile::tempdir().unwrap();
     let o = Command::new(env!("CARGO_BIN_EXE_fluidize"))
         .arg("run")
-        .arg(case("restitution"))
+        .arg(common::case("restitution"))
         .args(["--set", "scene.duration=0.01", "--quiet", "--out"])
         .arg(out.path())
         .arg("--restart")
@@ -290,7 +264,7 @@ fn restart_from_another_scenes_checkpoint_is_an_error() {
         ("sliding_to_rolling", "scene.duration=0.01"),
         ("packing", "scene.duration=0.01"),
     ] {
-        let sc = scene::load(&case(name), &[set.to_string()]).unwrap();
+        let sc = scene::load(&common::case(name), &[set.to_string()]).unwrap();
         let plan = Plan::new(&sc).unwrap();
         let out = tempfile::tempdir().unwrap();
         let result = std::panic::catch_unwind(|| {
@@ -298,7 +272,7 @@ fn restart_from_another_scenes_checkpoint_is_an_error() {
                 &plan,
                 &RunOptions {
                     restart: Some(cp.clone()),
-                    ..opts(out.path())
+                    ..common::quiet(out.path())
                 },
             )
             .map(|_| ())

@@ -4,47 +4,27 @@
 //! fields, coupling and virtual-mass history), time series and summary as the uninterrupted
 //! run. Runs whose sides cannot checkpoint are refused clearly.
 
+mod common;
+
 use fluidize::engine::{
     self, FluidBackend, ParticleBackend, RunOptions, CHECKPOINT_FILE, SUMMARY_FILE,
     TIME_SERIES_FILE,
 };
 use fluidize::output::checkpoint::Checkpoint;
 use fluidize::plan::Plan;
-use fluidize::scene;
-use std::path::{Path, PathBuf};
-
-fn case(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("cases")
-        .join(format!("{name}.toml"))
-}
 
 /// A small fluidized bed (600 of the case's 9240 particles, 0.06 s, about 130 CFD steps of
 /// 100 DEM steps), with the virtual mass and lift so that their memory crosses the restart.
 fn small_bed() -> Plan {
-    let set: Vec<String> = [
-        "particles.0.count=600",
-        "scene.duration=0.06",
-        "output.interval=0.005",
-        "coupling.forces=[\"pressure_gradient\", \"virtual_mass\", \"lift\", \"viscous\"]",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
-    let sc = scene::load(&case("fluidized_bed"), &set).unwrap_or_else(|e| panic!("{e}"));
-    Plan::new(&sc).unwrap_or_else(|e| panic!("{e}"))
-}
-
-fn opts(dir: &Path) -> RunOptions {
-    RunOptions {
-        out_dir: dir.to_path_buf(),
-        quiet: true,
-        ..Default::default()
-    }
-}
-
-fn read(path: &Path) -> String {
-    std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+    common::plan(
+        "fluidized_bed",
+        &[
+            "particles.0.count=600",
+            "scene.duration=0.06",
+            "output.interval=0.005",
+            "coupling.forces=[\"pressure_gradient\", \"virtual_mass\", \"lift\", \"viscous\"]",
+        ],
+    )
 }
 
 #[test]
@@ -62,18 +42,10 @@ fn a_fluidized_bed_stopped_and_restarted_equals_the_uninterrupted_run_bit_for_bi
 
     let a = tempfile::tempdir().unwrap();
     let b = tempfile::tempdir().unwrap();
-    let sa = engine::run(&plan, &opts(a.path())).expect("uninterrupted run");
+    let sa = engine::run(&plan, &common::quiet(a.path())).expect("uninterrupted run");
     assert_eq!(sa.status, "completed");
 
-    let stopped = engine::run(
-        &plan,
-        &RunOptions {
-            stop_after_steps: Some(k),
-            ..opts(b.path())
-        },
-    )
-    .expect("run stopped early");
-    assert_eq!(stopped.status, "stopped", "a stopped run says so");
+    let stopped = common::run_stopped(&plan, k, b.path());
     assert_eq!(stopped.steps.particles, k.div_ceil(per_cfd) * per_cfd);
     assert!(stopped.steps.fluid < fplan.steps);
     assert!(
@@ -109,7 +81,7 @@ fn a_fluidized_bed_stopped_and_restarted_equals_the_uninterrupted_run_bit_for_bi
         &plan,
         &RunOptions {
             restart: Some(cp.clone()),
-            ..opts(b.path())
+            ..common::quiet(b.path())
         },
     )
     .expect("restarted run");
@@ -122,8 +94,8 @@ fn a_fluidized_bed_stopped_and_restarted_equals_the_uninterrupted_run_bit_for_bi
     );
     assert!(ca == cb, "the final checkpoints differ");
     assert_eq!(
-        read(&a.path().join(TIME_SERIES_FILE)),
-        read(&b.path().join(TIME_SERIES_FILE)),
+        common::read(&a.path().join(TIME_SERIES_FILE)),
+        common::read(&b.path().join(TIME_SERIES_FILE)),
         "timeseries.csv differs"
     );
     assert_eq!(sa.metrics.len(), sb.metrics.len());
@@ -136,7 +108,7 @@ fn a_fluidized_bed_stopped_and_restarted_equals_the_uninterrupted_run_bit_for_bi
     assert_eq!(sa.steps.particles, sb.steps.particles);
     assert_eq!(sa.steps.fluid, sb.steps.fluid);
     assert_eq!(sa.sim_time_s.to_bits(), sb.sim_time_s.to_bits());
-    assert!(read(&b.path().join(SUMMARY_FILE)).contains("\"status\": \"completed\""));
+    assert!(common::read(&b.path().join(SUMMARY_FILE)).contains("\"status\": \"completed\""));
 }
 
 #[test]
@@ -159,7 +131,7 @@ fn stop_after_and_restart_with_external_sides_are_refused_saying_why() {
             particles,
             fluid,
             stop_after_steps: Some(1000),
-            ..opts(dir.path())
+            ..common::quiet(dir.path())
         };
         let err = engine::run(&plan, &o)
             .map(|_| ())
@@ -173,7 +145,7 @@ fn stop_after_and_restart_with_external_sides_are_refused_saying_why() {
             particles,
             fluid,
             restart: Some(dir.path().join(CHECKPOINT_FILE)),
-            ..opts(dir.path())
+            ..common::quiet(dir.path())
         };
         let err = engine::run(&plan, &o)
             .map(|_| ())
@@ -193,27 +165,17 @@ fn stop_after_and_restart_with_external_sides_are_refused_saying_why() {
 /// Stops `name` (with `set`) after `k` DEM steps, restarts it, and checks that it ends with
 /// the same final checkpoint, time series and summary totals as the uninterrupted run.
 fn stop_and_restart_equals_uninterrupted(name: &str, set: &[&str], k: u64) {
-    let set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
-    let sc = scene::load(&case(name), &set).unwrap_or_else(|e| panic!("{e}"));
-    let plan = Plan::new(&sc).unwrap_or_else(|e| panic!("{e}"));
+    let plan = common::plan(name, set);
     let a = tempfile::tempdir().unwrap();
     let b = tempfile::tempdir().unwrap();
-    let sa = engine::run(&plan, &opts(a.path())).expect("uninterrupted run");
-    let stopped = engine::run(
-        &plan,
-        &RunOptions {
-            stop_after_steps: Some(k),
-            ..opts(b.path())
-        },
-    )
-    .expect("stopped run");
-    assert_eq!(stopped.status, "stopped", "{name}");
+    let sa = engine::run(&plan, &common::quiet(a.path())).expect("uninterrupted run");
+    common::run_stopped(&plan, k, b.path());
     let cp = b.path().join(CHECKPOINT_FILE);
     let sb = engine::run(
         &plan,
         &RunOptions {
             restart: Some(cp.clone()),
-            ..opts(b.path())
+            ..common::quiet(b.path())
         },
     )
     .expect("restarted run");
@@ -223,8 +185,8 @@ fn stop_and_restart_equals_uninterrupted(name: &str, set: &[&str], k: u64) {
     );
     assert!(ca == cb, "{name}: the final checkpoints differ");
     assert_eq!(
-        read(&a.path().join(TIME_SERIES_FILE)),
-        read(&b.path().join(TIME_SERIES_FILE)),
+        common::read(&a.path().join(TIME_SERIES_FILE)),
+        common::read(&b.path().join(TIME_SERIES_FILE)),
         "{name}: timeseries.csv differs"
     );
     for (m, v) in &sa.metrics {
@@ -251,14 +213,14 @@ fn stop_after_without_moving_particles_is_refused_saying_why() {
         ("channel", "no moving particles"),
         ("ergun", "no moving particles"),
     ] {
-        let sc = scene::load(&case(name), &["scene.duration=0.05".to_string()]).unwrap();
+        let sc = common::load(name, &["scene.duration=0.05"]);
         let plan = Plan::new(&sc).unwrap();
         let dir = tempfile::tempdir().unwrap();
         let err = engine::run(
             &plan,
             &RunOptions {
                 stop_after_steps: Some(100),
-                ..opts(dir.path())
+                ..common::quiet(dir.path())
             },
         )
         .map(|_| ())

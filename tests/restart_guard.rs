@@ -5,39 +5,25 @@
 //! and a stopped run says `stopped`; a time series cut short is refused, a longer one cut
 //! back to the checkpoint's time.
 
+mod common;
+
 use fluidize::engine::{self, RunOptions, CHECKPOINT_FILE, TIME_SERIES_FILE};
 use fluidize::output::checkpoint::{Checkpoint, FORMAT_VERSION};
 use fluidize::plan::Plan;
-use fluidize::scene;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-
-fn case(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("cases")
-        .join(format!("{name}.toml"))
-}
 
 const PACKING: [&str; 2] = ["scene.duration=0.04", "output.interval=0.01"];
 
 fn plan_of(name: &str, base: &[&str], extra: &[&str]) -> Plan {
-    let set: Vec<String> = base.iter().chain(extra).map(|s| s.to_string()).collect();
-    let sc = scene::load(&case(name), &set).unwrap_or_else(|e| panic!("{e}"));
-    Plan::new(&sc).unwrap_or_else(|e| panic!("{e}"))
-}
-
-fn opts(dir: &Path) -> RunOptions {
-    RunOptions {
-        out_dir: dir.to_path_buf(),
-        quiet: true,
-        ..Default::default()
-    }
+    let set: Vec<&str> = base.iter().chain(extra).copied().collect();
+    common::plan(name, &set)
 }
 
 fn restart(plan: &Plan, cp: &Path, out: &Path) -> Result<engine::RunOptions, String> {
     let o = RunOptions {
         restart: Some(cp.to_path_buf()),
-        ..opts(out)
+        ..common::quiet(out)
     };
     engine::run(plan, &o).map(|_| o).map_err(|e| e.to_string())
 }
@@ -46,15 +32,7 @@ fn restart(plan: &Plan, cp: &Path, out: &Path) -> Result<engine::RunOptions, Str
 fn stopped_packing(k: u64) -> (tempfile::TempDir, PathBuf) {
     let plan = plan_of("packing", &PACKING, &[]);
     let dir = tempfile::tempdir().unwrap();
-    let s = engine::run(
-        &plan,
-        &RunOptions {
-            stop_after_steps: Some(k),
-            ..opts(dir.path())
-        },
-    )
-    .expect("stopped run");
-    assert_eq!(s.status, "stopped", "a run stopped by --stop-after says so");
+    common::run_stopped(&plan, k, dir.path());
     let cp = dir.path().join(CHECKPOINT_FILE);
     (dir, cp)
 }
@@ -113,7 +91,7 @@ fn the_command_line_refuses_a_restart_with_other_physics_with_exit_2() {
     let (dir, cp) = stopped_packing(800);
     let o = Command::new(env!("CARGO_BIN_EXE_fluidize"))
         .arg("run")
-        .arg(case("packing"))
+        .arg(common::case("packing"))
         .args([
             "--set",
             "scene.duration=0.04",
@@ -179,7 +157,7 @@ fn a_checkpoint_without_a_fingerprint_is_refused_clearly() {
 fn a_restarted_run_reports_the_totals_of_the_whole_run() {
     let plan = plan_of("packing", &PACKING, &[]);
     let a = tempfile::tempdir().unwrap();
-    let sa = engine::run(&plan, &opts(a.path())).expect("uninterrupted run");
+    let sa = engine::run(&plan, &common::quiet(a.path())).expect("uninterrupted run");
     // At a sample, so that both runs check the same intervals (`checks.steps` counts the
     // intervals checked, and a stop between two samples splits one).
     let (dir, cp) = stopped_packing(2 * plan.output.sample_every);
@@ -187,7 +165,7 @@ fn a_restarted_run_reports_the_totals_of_the_whole_run() {
         &plan,
         &RunOptions {
             restart: Some(cp),
-            ..opts(dir.path())
+            ..common::quiet(dir.path())
         },
     )
     .expect("restarted run");
@@ -205,7 +183,7 @@ fn a_restarted_run_reports_the_totals_of_the_whole_run() {
 fn a_time_series_cut_short_is_refused_and_a_longer_one_is_cut_back() {
     let plan = plan_of("packing", &PACKING, &[]);
     let a = tempfile::tempdir().unwrap();
-    engine::run(&plan, &opts(a.path())).expect("uninterrupted run");
+    engine::run(&plan, &common::quiet(a.path())).expect("uninterrupted run");
     let whole = std::fs::read_to_string(a.path().join(TIME_SERIES_FILE)).unwrap();
 
     let (dir, cp) = stopped_packing(2600);

@@ -89,6 +89,40 @@ pub fn load(name: &str, overrides: &[&str]) -> Scene {
     scene::load(&case(name), &overrides).unwrap_or_else(|e| panic!("{name}: {e}"))
 }
 
+/// The case's plan with `--set` style overrides.
+pub fn plan(name: &str, overrides: &[&str]) -> Plan {
+    Plan::new(&load(name, overrides)).unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+/// The options of a quiet run into `dir`.
+pub fn quiet(dir: &Path) -> RunOptions {
+    RunOptions {
+        out_dir: dir.to_path_buf(),
+        quiet: true,
+        ..Default::default()
+    }
+}
+
+/// Runs `plan` quietly into `dir`, stopped after `k` DEM steps (with a fluid, at the next
+/// CFD step boundary); the summary must say `stopped`.
+pub fn run_stopped(plan: &Plan, k: u64, dir: &Path) -> Summary {
+    let s = engine::run(
+        plan,
+        &RunOptions {
+            stop_after_steps: Some(k),
+            ..quiet(dir)
+        },
+    )
+    .unwrap_or_else(|e| panic!("run stopped after {k} steps: {e}"));
+    assert_eq!(s.status, "stopped", "a run stopped by --stop-after says so");
+    s
+}
+
+/// A file's text.
+pub fn read(path: &Path) -> String {
+    std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
 /// Runs the scene quietly into `out` on the given sides.
 pub fn run_on(
     scene: &Scene,
