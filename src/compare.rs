@@ -163,12 +163,17 @@ pub fn run(
     })
 }
 
-/// Writes `dir/compare.json`; returns its path.
+/// Writes `dir/compare.json` atomically (a reader, or a second compare into the same
+/// directory, sees the old or the new complete file); returns its path.
 pub fn write(comparison: &Comparison, dir: &Path) -> Result<PathBuf, CompareError> {
     let path = dir.join(COMPARE_FILE);
     let json = serde_json::to_string_pretty(comparison).expect("plain data serialises");
     std::fs::create_dir_all(dir)
-        .and_then(|_| std::fs::write(&path, json + "\n"))
+        .and_then(|_| {
+            crate::output::atomic::write_atomic_io(&path, |out| {
+                std::io::Write::write_all(out, (json + "\n").as_bytes())
+            })
+        })
         .map_err(|source| CompareError::Write {
             path: path.clone(),
             source,
@@ -253,6 +258,46 @@ mod tests {
         assert_eq!(
             labels(&[n(), "openfoam".into()], &[n(), l()]),
             ["native-native", "openfoam-liggghts"]
+        );
+    }
+
+    #[test]
+    fn compare_json_is_replaced_atomically_not_rewritten_in_place() {
+        let dir = tempfile::tempdir().unwrap();
+        let side = |label: &str| CompareSide {
+            label: label.into(),
+            fluid: "native".into(),
+            particles: "native".into(),
+            out_dir: dir.path().join(label),
+            wall_time_s: 1.0,
+            steps_particles: 10,
+        };
+        let c = Comparison {
+            case: "case".into(),
+            sides: [side("first"), side("second")],
+            metrics: BTreeMap::new(),
+        };
+        // A reader's hard link to the old compare.json: written in place (truncated and
+        // refilled), the reader would see the new (or a half-written) text; replaced by a
+        // rename, it keeps the old complete file.
+        let path = dir.path().join(COMPARE_FILE);
+        std::fs::write(&path, "old\n").unwrap();
+        let reader = dir.path().join("reader");
+        std::fs::hard_link(&path, &reader).unwrap();
+        assert_eq!(write(&c, dir.path()).unwrap(), path);
+        assert_eq!(std::fs::read_to_string(&reader).unwrap(), "old\n");
+        let json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        assert_eq!(json["case"], "case");
+        let mut names: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .collect();
+        names.sort();
+        assert_eq!(
+            names,
+            ["compare.json", "reader"],
+            "no temporary left behind"
         );
     }
 }

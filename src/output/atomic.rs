@@ -37,6 +37,16 @@ pub(crate) fn write_atomic(
     path: &Path,
     write: impl FnOnce(&mut BufWriter<File>) -> std::io::Result<()>,
 ) -> Result<(), OutputError> {
+    write_atomic_io(path, write).map_err(|e| io_error(path, e))
+}
+
+/// [`write_atomic`] with the plain `io::Error` (its kind kept, the temporary file named in
+/// its text), for the writers outside the output layer (compare.json, the exported
+/// OpenFOAM case) that report through their own error types.
+pub(crate) fn write_atomic_io(
+    path: &Path,
+    write: impl FnOnce(&mut BufWriter<File>) -> std::io::Result<()>,
+) -> std::io::Result<()> {
     let tmp = temporary(path);
     let result = (|| {
         // create_new: never truncate a file someone else is writing.
@@ -52,8 +62,8 @@ pub(crate) fn write_atomic(
     })();
     result.map_err(|e| {
         let _ = std::fs::remove_file(&tmp);
-        io_error(
-            path,
+        std::io::Error::new(
+            e.kind(),
             format!("cannot write (through {}): {e}", tmp.display()),
         )
     })

@@ -1,7 +1,7 @@
 //! Output of a run: summary.json, time series CSV and SVG plots, particle and fluid VTK
 //! files for ParaView, checkpoints, and the progress bar.
 
-mod atomic;
+pub(crate) mod atomic;
 pub mod checkpoint;
 pub mod csv;
 pub mod finite_or_null;

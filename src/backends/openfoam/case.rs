@@ -76,7 +76,8 @@ pub fn check_supported(config: &FluidSpec) -> Result<(), OpenFoamError> {
     Ok(())
 }
 
-/// Writes the case into `dir` (created): a run of `steps` steps of `dt` s.
+/// Writes the case into `dir` (created): a run of `steps` steps of `dt` s. Each file is
+/// written atomically, so a solver (or a second export) never reads a half-written one.
 pub fn write_case(
     config: &FluidSpec,
     dt: f64,
@@ -133,7 +134,10 @@ pub fn write_case(
         if let Some(parent) = path.parent() {
             std::fs::create_dir_all(parent).map_err(|e| OpenFoamError::io(parent, e))?;
         }
-        std::fs::write(&path, text).map_err(|e| OpenFoamError::io(&path, e))?;
+        crate::output::atomic::write_atomic_io(&path, |out| {
+            std::io::Write::write_all(out, text.as_bytes())
+        })
+        .map_err(|e| OpenFoamError::io(&path, e))?;
     }
     Ok(())
 }
@@ -385,5 +389,32 @@ mod tests {
             e.contains("solid cells (fluid.solid) are not supported"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn case_files_are_replaced_atomically_not_rewritten_in_place() {
+        let dir = tempfile::tempdir().unwrap();
+        let c = config([2, 2, 2], [false; 3]);
+        write_case(&c, 1e-3, 10, dir.path()).unwrap();
+        // A solver's hard link to the old 0/U: replaced by a rename, it keeps the old
+        // complete file (written in place, it would see the new or a half-written one).
+        let u = dir.path().join("0/U");
+        std::fs::write(&u, "old\n").unwrap();
+        let reader = dir.path().join("reader");
+        std::fs::hard_link(&u, &reader).unwrap();
+        write_case(&c, 1e-3, 10, dir.path()).unwrap();
+        assert_eq!(std::fs::read_to_string(&reader).unwrap(), "old\n");
+        assert!(std::fs::read_to_string(&u)
+            .unwrap()
+            .contains("volVectorField"));
+        for sub in ["0", "system", "constant"] {
+            for e in std::fs::read_dir(dir.path().join(sub)).unwrap() {
+                let name = e.unwrap().file_name().into_string().unwrap();
+                assert!(
+                    !name.ends_with(".tmp"),
+                    "temporary {sub}/{name} left behind"
+                );
+            }
+        }
     }
 }
