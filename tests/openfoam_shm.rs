@@ -1,6 +1,6 @@
 //! The shared-memory exchange with the OpenFOAM side, from both ends:
 //!
-//! - the constants of src/backends/openfoam/shm.rs against adapters/openfoam/fluidizeShm.H,
+//! - the constants of src/backends/openfoam/shm/mod.rs against adapters/openfoam/fluidizeShm.H,
 //!   the layout's single authority (parsed here; runs everywhere);
 //! - a round trip through `shmEcho` (the C++ side of the exchange without OpenFOAM, built by
 //!   adapters/openfoam/build.sh): every array we send comes back transformed as shmEcho
@@ -123,7 +123,8 @@ fn round_trip_through_the_cpp_side() {
         for f in 0..6 {
             seg.f64s_mut(Array::InletVelocity)[3 * f] = 10.0 * f as f64 + s;
         }
-        seg.set_points(&[[2.5, 0.0, 0.0], [-1.0, 0.0, 0.0], [6.9, 1.0, 1.0]]);
+        seg.set_points(&[[2.5, 0.0, 0.0], [-1.0, 0.0, 0.0], [6.9, 1.0, 1.0]])
+            .unwrap();
         seg.set_time(0.1 * s, 0.1);
         p.step(0.1 * s).unwrap();
         let seg = p.segment();

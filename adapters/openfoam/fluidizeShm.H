@@ -1,6 +1,6 @@
 /*---------------------------------------------------------------------------*\
   fluidizeShm.H -- the shared-memory exchange between fluidize and its OpenFOAM
-  solver: the ONE document of the layout. fluidize (src/backends/openfoam/shm.rs)
+  solver: the ONE document of the layout. fluidize (src/backends/openfoam/shm/mod.rs)
   and the C++ side (fluidizeFoam, shmEcho) both follow it; a Rust test parses
   the `constexpr` lines below and checks the Rust constants against them.
 

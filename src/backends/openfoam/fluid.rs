@@ -183,6 +183,7 @@ impl SolverProcess {
     /// One exchange: publishes what was written into the segment, waits for the answer.
     pub fn step(&mut self, time: f64) -> Result<(), OpenFoamError> {
         self.time = time;
+        self.segment.check()?;
         self.segment.publish(self.seq);
         self.seq += 1;
         self.wait(self.seq, STEP_TIMEOUT, "failed")
@@ -357,7 +358,7 @@ impl OpenFoamFluid {
             seconds: [0.0; 2],
         };
         // Until the first step the cells hold the initial state.
-        fluid.process.segment_mut().set_points_used(0);
+        fluid.process.segment_mut().set_points_used(0)?;
         Ok(fluid)
     }
 
@@ -416,6 +417,11 @@ impl FluidSide for OpenFoamFluid {
         let t0 = Instant::now();
         let t_new = self.time + dt;
         {
+            // A corrupt header: an error, nothing written through it.
+            self.process
+                .segment()
+                .check()
+                .map_err(|e| self.exchange_error(e))?;
             let seg = self.process.segment_mut();
             seg.f64s_mut(Array::VoidFraction)
                 .copy_from_slice(exchange.void_fraction);

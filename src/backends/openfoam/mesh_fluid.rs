@@ -180,7 +180,7 @@ impl MeshFluid {
         let args: Vec<OsString> = vec!["-case".into(), case_dir.clone().into_os_string()];
         let log = case_dir.join("log.fluidizeFoam");
         let mut process = SolverProcess::start(&solver, &args, &case_dir, &log, segment)?;
-        process.segment_mut().set_points_used(0);
+        process.segment_mut().set_points_used(0)?;
         let seg = process.segment();
         let centres = to_vec3(seg.f64s(Array::CellCentres));
         let volumes = seg.f64s(Array::CellVolumes).to_vec();
@@ -219,7 +219,8 @@ impl MeshFluid {
         }
         let t0 = Instant::now();
         let seg = self.process.segment_mut();
-        seg.set_points(points);
+        seg.check()?;
+        seg.set_points(points)?;
         seg.set_time(self.time, 0.0);
         let t1 = Instant::now();
         self.process.step(self.time)?;
@@ -241,6 +242,7 @@ impl MeshFluid {
         let t_new = self.time + dt;
         {
             let seg = self.process.segment_mut();
+            seg.check()?;
             seg.f64s_mut(Array::VoidFraction)
                 .copy_from_slice(f.void_fraction);
             seg.f64s_mut(Array::VoidFractionOld)
@@ -256,7 +258,7 @@ impl MeshFluid {
             }
             // The case's own patches keep their conditions: no box-face inlets.
             seg.f64s_mut(Array::InletVelocity).fill(0.0);
-            seg.set_points_used(0);
+            seg.set_points_used(0)?;
             seg.set_time(t_new, dt);
         }
         let t1 = Instant::now();

@@ -8,6 +8,9 @@
 //! dropping the [`Segment`] removes the file, also after a failure. A side publishes by writing
 //! its arrays and then its counter (release); [`Segment::wait_solver`] waits for the solver's
 //! counter (acquire), spinning briefly and then sleeping, with a timeout and a liveness check.
+//! Before each write and publish, [`Segment::check`] reads the header back from the mapped
+//! file (the solver reads its arrays through it): the array offsets against the segment's
+//! size, the used count of points against the capacity; a corrupt header is an error.
 
 use super::OpenFoamError;
 use memmap2::MmapMut;
@@ -298,14 +301,85 @@ impl Segment {
         self.put_u32(OFF_LAYOUT_VERSION, version);
     }
 
-    /// Writes the points to locate (up to the capacity) and their count.
-    pub fn set_points(&mut self, points: &[[f64; 3]]) {
-        let n = points.len().min(self.points);
+    /// Writes the points to locate and their count; more points than the capacity are
+    /// refused (never cut silently).
+    pub fn set_points(&mut self, points: &[[f64; 3]]) -> Result<(), OpenFoamError> {
+        self.check_points_used(points.len() as u64)?;
         let dst = self.f64s_mut(Array::Points);
-        for (d, p) in dst.chunks_exact_mut(3).zip(&points[..n]) {
+        for (d, p) in dst.chunks_exact_mut(3).zip(points) {
             d.copy_from_slice(p);
         }
-        self.set_points_used(n);
+        self.set_points_used(points.len())
+    }
+
+    fn corrupt(&self, reason: String) -> OpenFoamError {
+        OpenFoamError::Segment {
+            path: self.path.clone(),
+            reason,
+        }
+    }
+
+    fn check_points_used(&self, n: u64) -> Result<(), OpenFoamError> {
+        if n > self.points as u64 {
+            return Err(self.corrupt(format!(
+                "{n} points to locate, the segment holds {} (its capacity)",
+                self.points
+            )));
+        }
+        Ok(())
+    }
+
+    /// Checks the header as it is in the mapped file (the solver maps it too, and reads its
+    /// arrays through these offsets) before we write: the magic and sizes are ours, every
+    /// array's offset is 64-byte aligned, past the header and its entries inside the
+    /// mapping, and the used count of points is within the capacity. A corrupt header is a
+    /// clear error naming the field, its value and what is valid; nothing is written
+    /// through it.
+    pub fn check(&self) -> Result<(), OpenFoamError> {
+        let size = self.map.len() as u64;
+        if size < HEADER_BYTES {
+            return Err(self.corrupt(format!(
+                "{size} bytes, less than its {HEADER_BYTES}-byte header"
+            )));
+        }
+        let magic = self.header_u64(OFF_MAGIC);
+        if magic != MAGIC {
+            return Err(self.corrupt(format!(
+                "magic {magic:#018x} in the header, expected {MAGIC:#018x}"
+            )));
+        }
+        let header = self.get_u32(OFF_HEADER_BYTES);
+        if u64::from(header) != HEADER_BYTES {
+            return Err(self.corrupt(format!("header_bytes = {header}, expected {HEADER_BYTES}")));
+        }
+        for (field, off, ours) in [
+            ("n_cells", OFF_N_CELLS, self.cells),
+            ("n_points", OFF_N_POINTS, self.points),
+        ] {
+            let v = self.header_u64(off);
+            if v != ours as u64 {
+                return Err(self.corrupt(format!(
+                    "{field} = {v} in the header, the segment was made for {ours}"
+                )));
+            }
+        }
+        for which in 0..N_ARRAYS {
+            let off = self.header_u64(OFF_OFFSETS + 8 * which);
+            let (n, bytes) = array_shape(which, self.cells as u64, self.points as u64);
+            let end = n.checked_mul(bytes).and_then(|b| b.checked_add(off));
+            if off % ALIGN != 0 || off < HEADER_BYTES || end.is_none_or(|e| e > size) {
+                return Err(self.corrupt(format!(
+                    "array {which}'s offset {off} in the header is outside the segment: valid is a multiple of {ALIGN} from {HEADER_BYTES} with its {n} entries of {bytes} bytes ending by the segment's size, {size} bytes"
+                )));
+            }
+            if off != self.offsets[which as usize] {
+                return Err(self.corrupt(format!(
+                    "array {which}'s offset {off} in the header, the segment was laid out with {}",
+                    self.offsets[which as usize]
+                )));
+            }
+        }
+        self.check_points_used(self.header_u64(OFF_N_POINTS_USED))
     }
 
     pub fn cells(&self) -> usize {
@@ -319,6 +393,11 @@ impl Segment {
     fn put_u64(&mut self, off: u64, v: u64) {
         let o = off as usize;
         self.map[o..o + 8].copy_from_slice(&v.to_le_bytes());
+    }
+
+    fn get_u32(&self, off: u64) -> u32 {
+        let o = off as usize;
+        u32::from_le_bytes(self.map[o..o + 4].try_into().expect("4 bytes"))
     }
 
     fn put_u32(&mut self, off: u64, v: u32) {
@@ -338,9 +417,12 @@ impl Segment {
         self.put_u64(OFF_DT, dt.to_bits());
     }
 
-    /// Points to locate this step (the first `n` of the points array).
-    pub fn set_points_used(&mut self, n: usize) {
+    /// Points to locate this step (the first `n` of the points array); more than the
+    /// capacity is refused.
+    pub fn set_points_used(&mut self, n: usize) -> Result<(), OpenFoamError> {
+        self.check_points_used(n as u64)?;
         self.put_u64(OFF_N_POINTS_USED, n as u64);
+        Ok(())
     }
 
     fn atomic64(&self, off: u64) -> &AtomicU64 {
@@ -426,8 +508,14 @@ impl Segment {
     }
 
     fn range(&self, which: Array) -> (usize, usize) {
-        let (n, _) = array_shape(which as u64, self.cells as u64, self.points as u64);
-        (self.offsets[which as usize] as usize, n as usize)
+        let (n, bytes) = array_shape(which as u64, self.cells as u64, self.points as u64);
+        let off = self.offsets[which as usize];
+        // layout() made the map this size: never false, but never an access outside it.
+        assert!(
+            off + n * bytes <= self.map.len() as u64,
+            "array inside the map"
+        );
+        (off as usize, n as usize)
     }
 
     /// An f64 array, read (after the solver's counter was acquired).
@@ -461,64 +549,4 @@ impl Drop for Segment {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn arrays_are_aligned_disjoint_and_inside() {
-        let (offsets, bytes) = layout(1201, 17);
-        for w in 0..N_ARRAYS {
-            let (n, b) = array_shape(w, 1201, 17);
-            assert_eq!(offsets[w as usize] % ALIGN, 0);
-            assert!(offsets[w as usize] + n * b <= bytes);
-            if w + 1 < N_ARRAYS {
-                assert!(offsets[w as usize] + n * b <= offsets[w as usize + 1]);
-            }
-        }
-    }
-
-    #[test]
-    fn create_fills_header_and_drop_removes() {
-        let dir = tempfile::tempdir().unwrap();
-        let seg = Segment::create(dir.path(), 10, 3).unwrap();
-        let path = seg.path().to_path_buf();
-        use std::os::unix::fs::PermissionsExt;
-        let mode = std::fs::metadata(&path).unwrap().permissions().mode() & 0o777;
-        assert_eq!(mode, 0o600);
-        assert_eq!(seg.header_u64(OFF_MAGIC), MAGIC);
-        assert_eq!(seg.header_u64(OFF_N_CELLS), 10);
-        assert_eq!(seg.header_u64(OFF_HOST_PID), std::process::id() as u64);
-        assert_eq!(seg.f64s(Array::Velocity).len(), 30);
-        assert_eq!(seg.point_cells().len(), 3);
-        drop(seg);
-        assert!(!path.exists());
-    }
-
-    #[test]
-    fn stale_segment_of_a_dead_pid_is_removed_and_a_live_one_kept() {
-        let dir = tempfile::tempdir().unwrap();
-        // A pid above the kernel's pid_max (4194304 at most) is never alive.
-        let dead = dir.path().join(format!("{NAME_PREFIX}4999999-1-0.shm"));
-        std::fs::write(&dead, b"stale").unwrap();
-        let live = dir
-            .path()
-            .join(format!("{NAME_PREFIX}{}-1-0.shm", std::process::id()));
-        std::fs::write(&live, b"ours").unwrap();
-        let seg = Segment::create(dir.path(), 4, 0).unwrap();
-        assert!(!dead.exists());
-        assert!(live.exists());
-        assert_ne!(seg.path(), live.as_path());
-    }
-
-    #[test]
-    fn wait_times_out_and_reports_a_gone_peer() {
-        let dir = tempfile::tempdir().unwrap();
-        let seg = Segment::create(dir.path(), 4, 0).unwrap();
-        let t = Duration::from_millis(30);
-        assert_eq!(seg.wait_solver(1, t, || Ok(())), Err(WaitError::Timeout(t)));
-        assert_eq!(
-            seg.wait_solver(1, Duration::from_secs(5), || Err("gone".into())),
-            Err(WaitError::PeerGone("gone".into()))
-        );
-    }
-}
+mod tests;
