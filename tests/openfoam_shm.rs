@@ -181,6 +181,43 @@ fn the_cpp_side_refuses_another_layout_version_naming_both() {
 }
 
 #[test]
+fn the_cpp_side_refuses_a_corrupt_header_before_writing() {
+    let Some(echo) = adapter_program("the_cpp_side_refuses_a_corrupt_header", "shmEcho") else {
+        return;
+    };
+    let velocity = shm::OFF_OFFSETS + 8 * Array::Velocity as u64;
+    for (off, value, expected) in [
+        (
+            velocity,
+            1 << 40,
+            "array 2's offset 1099511627776 is outside the segment",
+        ),
+        (velocity, u64::MAX - 7, "array 2's offset"),
+        (velocity, 1000, "array 2's offset 1000"),
+        (
+            shm::OFF_N_POINTS_USED,
+            5,
+            "5 points to locate, the segment holds 2",
+        ),
+        (shm::OFF_N_CELLS, u64::MAX / 2, "do not fit the segment"),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let mut seg = Segment::create(dir.path(), 3, 2).unwrap();
+        seg.corrupt_header(off, value);
+        let path = seg.path().to_path_buf();
+        let err = SolverProcess::start(&echo, &[], dir.path(), &dir.path().join("log"), seg)
+            .err()
+            .expect("a refusal");
+        let text = err.to_string();
+        assert!(
+            text.contains("corrupt exchange segment header") && text.contains(expected),
+            "{value} at {off}: {text}"
+        );
+        assert!(!path.exists(), "segment left behind after the refusal");
+    }
+}
+
+#[test]
 fn a_solver_crash_mid_run_is_reported_within_seconds_with_its_log() {
     let Some(echo) = adapter_program("a_solver_crash_mid_run_is_reported", "shmEcho") else {
         return;

@@ -76,6 +76,7 @@
 #define fluidizeShm_H
 
 #include <cstdint>
+#include <string>
 
 namespace fluidizeShm
 {
@@ -153,6 +154,62 @@ public:
         );
     }
     std::uint64_t bytes() const { return bytes_; }
+
+    //- Entries and bytes per entry of array `which` (as layout() in fluidize).
+    void shape(std::uint64_t which, std::uint64_t& n, std::uint64_t& size) const
+    {
+        const std::uint64_t nc = at<std::uint64_t>(OFF_N_CELLS);
+        const std::uint64_t np = at<std::uint64_t>(OFF_N_POINTS);
+        size = 8;
+        switch (which)
+        {
+            case ARRAY_CELL_CENTRES: case ARRAY_VELOCITY: case ARRAY_PRESSURE_GRADIENT:
+            case ARRAY_PARTICLE_VELOCITY: case ARRAY_EXPLICIT_SOURCE:
+                n = 3*nc; break;
+            case ARRAY_POINT_CELLS: n = np; size = 4; break;
+            case ARRAY_PATCH_FLOW: n = N_FACES; break;
+            case ARRAY_SOLVER_STATS: n = N_STATS; break;
+            case ARRAY_POINTS: n = 3*np; break;
+            case ARRAY_INLET_VELOCITY: n = 3*N_FACES; break;
+            default: n = nc; break;
+        }
+    }
+
+    //- Empty when every array's offset is ALIGN-aligned, past the header and its
+    //  entries inside the segment, and the used count of points is within the
+    //  capacity (checked before anything is written through the header); else
+    //  what is wrong.
+    std::string problem() const
+    {
+        const std::uint64_t nc = at<std::uint64_t>(OFF_N_CELLS);
+        const std::uint64_t np = at<std::uint64_t>(OFF_N_POINTS);
+        if (nc > bytes_ || np > bytes_)
+        {
+            return "the header's counts (" + std::to_string(nc) + " cells, "
+                + std::to_string(np) + " points) do not fit the segment's "
+                + std::to_string(bytes_) + " bytes";
+        }
+        for (std::uint64_t w = 0; w < N_ARRAYS; ++w)
+        {
+            const std::uint64_t off = at<std::uint64_t>(OFF_OFFSETS + 8*w);
+            std::uint64_t n, size;
+            shape(w, n, size);
+            if (off % ALIGN != 0 || off < HEADER_BYTES || off > bytes_
+             || n*size > bytes_ - off)
+            {
+                return "array " + std::to_string(w) + "'s offset "
+                    + std::to_string(off) + " is outside the segment of "
+                    + std::to_string(bytes_) + " bytes";
+            }
+        }
+        const std::uint64_t used = at<std::uint64_t>(OFF_N_POINTS_USED);
+        if (used > np)
+        {
+            return std::to_string(used) + " points to locate, the segment holds "
+                + std::to_string(np);
+        }
+        return std::string();
+    }
 
     std::uint64_t load(std::uint64_t off) const
     {

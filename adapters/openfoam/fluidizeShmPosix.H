@@ -60,6 +60,19 @@ inline void fail(const Segment& s, const std::string& text)
     s.store32(OFF_SOLVER_STATUS, SOLVER_ERROR);
 }
 
+//- Checks the array offsets against the segment's size and the used count of
+//  points against the capacity; on a problem records it and throws.
+inline void checkArrays(const Segment& s)
+{
+    const std::string problem = s.problem();
+    if (!problem.empty())
+    {
+        const std::string text = "corrupt exchange segment header: " + problem;
+        fail(s, text);
+        throw text;
+    }
+}
+
 //- Checks magic and layout version; on a mismatch records it and throws.
 inline void checkLayout(const Segment& s)
 {
@@ -78,6 +91,7 @@ inline void checkLayout(const Segment& s)
         throw text;
     }
     s.store32(OFF_SOLVER_VERSION, LAYOUT_VERSION);
+    checkArrays(s);
 }
 
 //- Waits until host_seq >= want: spins a little, then sleeps 50 us per look.

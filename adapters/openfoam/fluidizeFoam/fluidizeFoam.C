@@ -371,6 +371,15 @@ int main(int argc, char* argv[])
                 << endl;
             break;
         }
+        // Nothing read or written through a corrupt header.
+        try
+        {
+            shm::checkArrays(s);
+        }
+        catch (const std::string& e)
+        {
+            FatalErrorInFunction << e.c_str() << exit(FatalError);
+        }
         if (s.at<double>(shm::OFF_DT) == 0)
         {
             // Locate-only exchange: the cells of the points, no step.

@@ -70,6 +70,7 @@ int main(int argc, char* argv[])
                 std::cout << "shmEcho: shutdown after " << step - 1 << " steps\n";
                 return 0;
             }
+            checkArrays(s);
             if (step == crashAfter)
             {
                 std::cerr << "shmEcho: crashing at step " << step << " as asked\n";

@@ -301,6 +301,12 @@ impl Segment {
         self.put_u32(OFF_LAYOUT_VERSION, version);
     }
 
+    /// Overwrites a u64 field of the header, as a stray writer would: only for tests that
+    /// check both sides refuse a corrupt header.
+    pub fn corrupt_header(&mut self, off: u64, value: u64) {
+        self.put_u64(off, value);
+    }
+
     /// Writes the points to locate and their count; more points than the capacity are
     /// refused (never cut silently).
     pub fn set_points(&mut self, points: &[[f64; 3]]) -> Result<(), OpenFoamError> {

@@ -61,10 +61,8 @@ fn wait_times_out_and_reports_a_gone_peer() {
     );
 }
 
-/// Overwrites a header field in the mapped file, as a stray writer (or a solver of
-/// another layout) would.
 fn scribble(seg: &mut Segment, off: u64, v: u64) {
-    seg.put_u64(off, v);
+    seg.corrupt_header(off, v);
 }
 
 #[test]
