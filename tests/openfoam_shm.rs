@@ -1,6 +1,6 @@
 //! The shared-memory exchange with the OpenFOAM side, from both ends:
 //!
-//! - the constants of src/backends/openfoam/shm.rs against adapters/openfoam/fluidizeShm.H,
+//! - the constants of src/backends/openfoam/shm/mod.rs against adapters/openfoam/fluidizeShm.H,
 //!   the layout's single authority (parsed here; runs everywhere);
 //! - a round trip through `shmEcho` (the C++ side of the exchange without OpenFOAM, built by
 //!   adapters/openfoam/build.sh): every array we send comes back transformed as shmEcho
@@ -123,7 +123,8 @@ fn round_trip_through_the_cpp_side() {
         for f in 0..6 {
             seg.f64s_mut(Array::InletVelocity)[3 * f] = 10.0 * f as f64 + s;
         }
-        seg.set_points(&[[2.5, 0.0, 0.0], [-1.0, 0.0, 0.0], [6.9, 1.0, 1.0]]);
+        seg.set_points(&[[2.5, 0.0, 0.0], [-1.0, 0.0, 0.0], [6.9, 1.0, 1.0]])
+            .unwrap();
         seg.set_time(0.1 * s, 0.1);
         p.step(0.1 * s).unwrap();
         let seg = p.segment();
@@ -177,6 +178,43 @@ fn the_cpp_side_refuses_another_layout_version_naming_both() {
         "{text}"
     );
     assert!(!path.exists(), "segment left behind after the refusal");
+}
+
+#[test]
+fn the_cpp_side_refuses_a_corrupt_header_before_writing() {
+    let Some(echo) = adapter_program("the_cpp_side_refuses_a_corrupt_header", "shmEcho") else {
+        return;
+    };
+    let velocity = shm::OFF_OFFSETS + 8 * Array::Velocity as u64;
+    for (off, value, expected) in [
+        (
+            velocity,
+            1 << 40,
+            "array 2's offset 1099511627776 is outside the segment",
+        ),
+        (velocity, u64::MAX - 7, "array 2's offset"),
+        (velocity, 1000, "array 2's offset 1000"),
+        (
+            shm::OFF_N_POINTS_USED,
+            5,
+            "5 points to locate, the segment holds 2",
+        ),
+        (shm::OFF_N_CELLS, u64::MAX / 2, "do not fit the segment"),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let mut seg = Segment::create(dir.path(), 3, 2).unwrap();
+        seg.corrupt_header(off, value);
+        let path = seg.path().to_path_buf();
+        let err = SolverProcess::start(&echo, &[], dir.path(), &dir.path().join("log"), seg)
+            .err()
+            .expect("a refusal");
+        let text = err.to_string();
+        assert!(
+            text.contains("corrupt exchange segment header") && text.contains(expected),
+            "{value} at {off}: {text}"
+        );
+        assert!(!path.exists(), "segment left behind after the refusal");
+    }
 }
 
 #[test]
