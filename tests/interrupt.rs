@@ -39,6 +39,20 @@ fn signal(child: &Child, name: &str) {
     assert!(ok, "kill -{name} failed");
 }
 
+/// Sends SIGINT to the run's whole process group (as a terminal's Ctrl-C does) and checks
+/// that it exits 130 with an interrupted summary in `dir`.
+fn interrupt_group(child: &mut Child, dir: &Path) {
+    let pid = child.id();
+    let group = Command::new("kill")
+        .args(["-INT", "--", &format!("-{pid}")])
+        .status()
+        .expect("kill");
+    assert!(group.success());
+    let (code, stderr) = wait(child, Duration::from_secs(60));
+    assert_eq!(code, Some(130), "{stderr}");
+    assert_eq!(summary(dir)["status"], "interrupted");
+}
+
 /// Waits until `file` has more than `lines` lines (the run is under way).
 fn wait_for_rows(child: &mut Child, file: &Path, lines: usize) {
     let start = Instant::now();
@@ -248,14 +262,7 @@ fn an_interrupted_openfoam_run_removes_its_segment_and_writes_its_summary() {
         .expect("start the run");
     wait_for_rows(&mut child, &dir.path().join("timeseries.csv"), 3);
     let pid = child.id();
-    let group = Command::new("kill")
-        .args(["-INT", "--", &format!("-{pid}")])
-        .status()
-        .expect("kill");
-    assert!(group.success());
-    let (code, stderr) = wait(&mut child, Duration::from_secs(60));
-    assert_eq!(code, Some(130), "{stderr}");
-    assert_eq!(summary(dir.path())["status"], "interrupted");
+    interrupt_group(&mut child, dir.path());
     let left: Vec<String> = std::fs::read_dir("/dev/shm")
         .map(|d| {
             d.flatten()
@@ -296,15 +303,7 @@ fn an_interrupted_liggghts_files_run_ends_liggghts_and_removes_its_pipes() {
     let side = dir.path().join("liggghts-files");
     let liggghts = std::fs::read_to_string(side.join("liggghts.pid")).expect("liggghts.pid");
     assert!(side.join("coupling").exists(), "no pipes while it runs");
-    let pid = child.id();
-    let group = Command::new("kill")
-        .args(["-INT", "--", &format!("-{pid}")])
-        .status()
-        .expect("kill");
-    assert!(group.success());
-    let (code, stderr) = wait(&mut child, Duration::from_secs(60));
-    assert_eq!(code, Some(130), "{stderr}");
-    assert_eq!(summary(dir.path())["status"], "interrupted");
+    interrupt_group(&mut child, dir.path());
     assert!(
         !side.join("coupling").exists(),
         "the pipes were left behind"

@@ -6,6 +6,7 @@
 mod common;
 
 use common::{root, text};
+use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
@@ -46,6 +47,23 @@ fn refused(args: &[&str], fragments: &[&str]) {
             "{args:?}: stderr does not mention {f:?}:\n{err}"
         );
     }
+}
+
+/// `cases/restitution.toml` run at DEM step `dt` (s) with `dem.allow_unstable_step`, into
+/// `out`.
+fn restitution_at_unstable_step(dt: &str, out: &Path) -> Output {
+    let step = format!("dem.time_step={dt}");
+    fluidize_within(&[
+        "run",
+        "cases/restitution.toml",
+        "--set",
+        &step,
+        "--set",
+        "dem.allow_unstable_step=true",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ])
 }
 
 fn check_set(case: &str, set: &str, fragments: &[&str]) {
@@ -225,17 +243,7 @@ fn item_8_a_failed_run_says_what_it_wrote() {
     // A step far above the stable one, run anyway: the run-time checks stop it.
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
-    let o = fluidize_within(&[
-        "run",
-        "cases/restitution.toml",
-        "--set",
-        "dem.time_step=4e-3",
-        "--set",
-        "dem.allow_unstable_step=true",
-        "--quiet",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = restitution_at_unstable_step("4e-3", &out);
     let err = text(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{err}");
     let mut names: Vec<String> = std::fs::read_dir(&out)
@@ -359,17 +367,7 @@ fn item_16_the_speed_not_the_interval_is_blamed_when_one_step_is_too_long() {
 fn item_10_an_unstable_step_that_gains_energy_stops_with_a_diagnosis() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
-    let o = fluidize_within(&[
-        "run",
-        "cases/restitution.toml",
-        "--set",
-        "dem.time_step=8e-4",
-        "--set",
-        "dem.allow_unstable_step=true",
-        "--quiet",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = restitution_at_unstable_step("8e-4", &out);
     let err = text(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "it completed:\n{err}");
     assert!(

@@ -11,7 +11,9 @@ use fluidize::engine::{
     TIME_SERIES_FILE,
 };
 use fluidize::output::checkpoint::Checkpoint;
+use fluidize::output::summary::Summary;
 use fluidize::plan::Plan;
+use std::path::Path;
 
 /// A small fluidized bed (600 of the case's 9240 particles, 0.06 s, about 130 CFD steps of
 /// 100 DEM steps), with the virtual mass and lift so that their memory crosses the restart.
@@ -87,24 +89,10 @@ fn a_fluidized_bed_stopped_and_restarted_equals_the_uninterrupted_run_bit_for_bi
     .expect("restarted run");
     assert_eq!(sb.status, "completed");
 
-    // The final state, every section bit for bit (the same bytes).
-    let (ca, cb) = (
-        std::fs::read(a.path().join(CHECKPOINT_FILE)).unwrap(),
-        std::fs::read(&cp).unwrap(),
-    );
-    assert!(ca == cb, "the final checkpoints differ");
-    assert_eq!(
-        common::read(&a.path().join(TIME_SERIES_FILE)),
-        common::read(&b.path().join(TIME_SERIES_FILE)),
-        "timeseries.csv differs"
-    );
+    // The final state, every section bit for bit (the same bytes), and the totals across
+    // the restart.
+    assert_same_end("fluidized bed", (a.path(), &sa), (b.path(), &sb));
     assert_eq!(sa.metrics.len(), sb.metrics.len());
-    for (name, v) in &sa.metrics {
-        assert_eq!(v.to_bits(), sb.metrics[name].to_bits(), "metric {name}");
-    }
-    // The totals run across the restart.
-    assert_eq!(sa.checks, sb.checks, "checks");
-    assert_eq!(sa.stage_calls, sb.stage_calls, "stage_calls");
     assert_eq!(sa.steps.particles, sb.steps.particles);
     assert_eq!(sa.steps.fluid, sb.steps.fluid);
     assert_eq!(sa.sim_time_s.to_bits(), sb.sim_time_s.to_bits());
@@ -179,21 +167,28 @@ fn stop_and_restart_equals_uninterrupted(name: &str, set: &[&str], k: u64) {
         },
     )
     .expect("restarted run");
+    assert_same_end(name, (a.path(), &sa), (b.path(), &sb));
+}
+
+/// The uninterrupted run (directory, summary) and the restarted one end alike: the same
+/// final checkpoint bytes and time series, every metric bit for bit, the same checks and
+/// stage calls.
+fn assert_same_end(label: &str, (da, sa): (&Path, &Summary), (db, sb): (&Path, &Summary)) {
     let (ca, cb) = (
-        std::fs::read(a.path().join(CHECKPOINT_FILE)).unwrap(),
-        std::fs::read(&cp).unwrap(),
+        std::fs::read(da.join(CHECKPOINT_FILE)).unwrap(),
+        std::fs::read(db.join(CHECKPOINT_FILE)).unwrap(),
     );
-    assert!(ca == cb, "{name}: the final checkpoints differ");
+    assert!(ca == cb, "{label}: the final checkpoints differ");
     assert_eq!(
-        common::read(&a.path().join(TIME_SERIES_FILE)),
-        common::read(&b.path().join(TIME_SERIES_FILE)),
-        "{name}: timeseries.csv differs"
+        common::read(&da.join(TIME_SERIES_FILE)),
+        common::read(&db.join(TIME_SERIES_FILE)),
+        "{label}: timeseries.csv differs"
     );
     for (m, v) in &sa.metrics {
-        assert_eq!(v.to_bits(), sb.metrics[m].to_bits(), "{name}: metric {m}");
+        assert_eq!(v.to_bits(), sb.metrics[m].to_bits(), "{label}: metric {m}");
     }
-    assert_eq!(sa.checks, sb.checks, "{name}: checks");
-    assert_eq!(sa.stage_calls, sb.stage_calls, "{name}: stage_calls");
+    assert_eq!(sa.checks, sb.checks, "{label}: checks");
+    assert_eq!(sa.stage_calls, sb.stage_calls, "{label}: stage_calls");
 }
 
 /// A large body (penalized, lighter than the fluid, in a bed) and rigid clumps in a pipe
