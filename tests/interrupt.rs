@@ -154,43 +154,85 @@ fn an_interrupted_coupled_run_writes_its_summary_and_a_checkpoint_that_continues
     }
 }
 
-/// A frozen bed (the Ergun case on a finer grid, so that its 50 CFD steps take a while)
-/// interrupted and restarted: its particles' cells, spread once at the first step, come back
-/// from the checkpoint, and the run ends as the uninterrupted one.
+/// Frozen beds interrupted and restarted: their particles' cells, spread once at the first
+/// step, come back from the checkpoint, and what that spreading derived and the checkpoint
+/// does not hold (the neighbourhood drag's void fractions, a large body's cells) is rebuilt
+/// by spreading the unchanged particles once more; each run ends as the uninterrupted one.
 #[test]
-fn an_interrupted_frozen_bed_continues_exactly() {
-    let set = [
-        "scene.duration=0.3",
-        "fluid.cells=[16, 16, 64]",
-        "output.interval=0.006",
-    ];
+fn interrupted_frozen_beds_continue_exactly() {
+    // The Ergun case on a finer grid, so that its 50 CFD steps take a while.
+    frozen_bed_continues_exactly(
+        "ergun",
+        &[
+            "scene.duration=0.3",
+            "fluid.cells=[16, 16, 64]",
+            "output.interval=0.006",
+        ],
+    );
+    // The liquid bed held where it was poured, its drag at each bead's neighbourhood.
+    frozen_bed_continues_exactly(
+        "liquid_fluidized_bed",
+        &[
+            "dem.frozen=true",
+            "scene.duration=30.0",
+            "output.interval=0.5",
+        ],
+    );
+    // A fictitious-particle sphere held in a held bed.
+    frozen_bed_continues_exactly(
+        "large_sphere_light",
+        &[
+            "dem.frozen=true",
+            "scene.duration=1.0",
+            "output.interval=0.02",
+        ],
+    );
+}
+
+fn frozen_bed_continues_exactly(name: &str, set: &[&str]) {
     let a = tempfile::tempdir().unwrap();
     let b = tempfile::tempdir().unwrap();
-    assert!(fluidize("ergun", &set, a.path(), &[])
+    assert!(fluidize(name, set, a.path(), &[])
         .status()
         .unwrap()
         .success());
-    let mut child = fluidize("ergun", &set, b.path(), &[])
+    let mut child = fluidize(name, set, b.path(), &[])
         .stderr(Stdio::piped())
         .spawn()
         .expect("start the run");
     wait_for_rows(&mut child, &b.path().join("timeseries.csv"), 3);
     signal(&child, "INT");
     let (code, stderr) = wait(&mut child, Duration::from_secs(30));
-    assert_eq!(code, Some(130), "{stderr}");
-    assert_eq!(summary(b.path())["status"], "interrupted");
+    assert_eq!(code, Some(130), "{name}: {stderr}");
+    assert_eq!(summary(b.path())["status"], "interrupted", "{name}");
     let cp = b.path().join("checkpoint.bin");
-    let o = fluidize("ergun", &set, b.path(), &["--restart"])
+    let o = fluidize(name, set, b.path(), &["--restart"])
         .arg(&cp)
         .output()
         .expect("restart");
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        o.status.success(),
+        "{name}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let (ca, cb) = (
         std::fs::read(a.path().join("checkpoint.bin")).unwrap(),
         std::fs::read(&cp).unwrap(),
     );
-    assert!(ca == cb, "the continued frozen bed's final state differs");
-    assert_eq!(summary(a.path())["metrics"], summary(b.path())["metrics"]);
+    assert!(
+        ca == cb,
+        "{name}: the continued frozen bed's final state differs"
+    );
+    assert_eq!(
+        std::fs::read_to_string(a.path().join("timeseries.csv")).unwrap(),
+        std::fs::read_to_string(b.path().join("timeseries.csv")).unwrap(),
+        "{name}: timeseries.csv differs"
+    );
+    assert_eq!(
+        summary(a.path())["metrics"],
+        summary(b.path())["metrics"],
+        "{name}"
+    );
 }
 
 /// A DEM-only run whose one sample interval is the whole run: the first signal is seen at

@@ -73,8 +73,7 @@ impl Dem {
 
 /// Why a run of `plan` on the sides of `opts` cannot write a checkpoint it restarts from
 /// exactly (None: it can). The native DEM and the native fluid save their complete state;
-/// an external side keeps its state in its own process, and the large bodies' cells of a
-/// frozen bed (found once, at the start) are not saved in this version.
+/// an external side keeps its state in its own process.
 pub fn not_restartable(plan: &Plan, opts: &RunOptions) -> Option<String> {
     let has_particles = plan.fluid.is_none() || !plan.initial.is_empty();
     if has_particles && opts.particles != ParticleBackend::Native {
@@ -87,11 +86,6 @@ pub fn not_restartable(plan: &Plan, opts: &RunOptions) -> Option<String> {
     if opts.fluid != FluidBackend::Native || fplan.openfoam_case.is_some() {
         return Some(
             "a run with --fluid openfoam writes no checkpoint: the solver's state (its fields, its PISO history) lives in its own process; OpenFOAM's time directories in OUT/openfoam/ hold its fields, which a new run would start from, not continue exactly".into(),
-        );
-    }
-    if plan.frozen && !plan.bodies.is_empty() {
-        return Some(
-            "a frozen bed with [[bodies]]: the bodies' cells, found once at the start, are not saved in checkpoints in this version".into(),
         );
     }
     None

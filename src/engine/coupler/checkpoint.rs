@@ -3,9 +3,9 @@
 //! memory (the previous fluid velocity and, by particle id, the particles' velocities and
 //! forces), what the coupling lost so far, the last balances and the large bodies' memory
 //! ([`crate::engine::body_coupling`]), and the particles' cells and weights (a frozen bed
-//! spreads only at its first step). The other buffers are rebuilt by every step. A frozen
-//! bed with large bodies is not restarted (`engine::sides::check` says so): the bodies'
-//! cells of its first step are not kept.
+//! spreads only at its first step). The other buffers are rebuilt by every step; a frozen
+//! bed spreads once more after a restart, which rebuilds what its first step derived from
+//! the positions (the neighbourhood's void fractions, the large bodies' cells).
 
 use crate::engine::coupler::Coupler;
 use crate::grid::CellIndex;
@@ -113,6 +113,7 @@ impl Coupler {
         self.last_exchange_imbalance = losses[5];
         l.cells_clamped = counters.first().copied().unwrap_or(0);
         self.first = counters.get(1).copied().unwrap_or(1) != 0;
+        self.restored = true;
         if let Some(b) = &mut self.bodies {
             b.restore(cp)?;
         }

@@ -115,6 +115,9 @@ pub struct Coupler {
     /// Seconds per coupling stage.
     pub seconds: [f64; 5],
     first: bool,
+    /// Restored from a checkpoint and not stepped since: a frozen bed, which spreads only at
+    /// its first step, spreads once more (see [`Coupler::step`]).
+    restored: bool,
     /// The large bodies' part of the step (scenes with `[[bodies]]` only).
     bodies: Option<BodyCoupler>,
 }
@@ -207,6 +210,7 @@ impl Coupler {
             last_exchange_imbalance: f64::NAN,
             seconds: [0.0; 5],
             first: true,
+            restored: false,
             bodies: None,
         }
     }
@@ -230,9 +234,9 @@ impl Coupler {
     }
 
     /// Whether this step spreads the particles anew (and so needs them located on a mesh):
-    /// every step, but only the first for a frozen bed.
+    /// every step, but only the first for a frozen bed (and the first after a restart).
     pub fn needs_locating(&self, frozen: bool) -> bool {
-        !frozen || self.first
+        !frozen || self.first || self.restored
     }
 
     /// The fluid's force on the first body at the last step ([`crate::engine::body_coupling`]), N.
@@ -256,6 +260,12 @@ impl Coupler {
         let mut t = Instant::now();
         let n = s.len();
         if self.needs_locating(frozen) {
+            // After a restart a frozen bed spreads its unchanged positions again: what the
+            // spreading derives and the checkpoint does not hold (the neighbourhood's void
+            // fractions, the large bodies' cells and coefficients) comes back bit for bit,
+            // and its losses, counted at the first step, are not counted twice.
+            let kept = (frozen && self.restored).then_some(self.losses);
+            self.restored = false;
             self.update_void_fraction(&*fluid, s, located);
             if self.plan.drag_void_fraction == DragVoidFraction::Neighbourhood {
                 self.neighbourhood.update(
@@ -264,6 +274,9 @@ impl Coupler {
                     self.plan.neighbourhood_width,
                     self.plan.min_void_fraction,
                 );
+            }
+            if let Some(losses) = kept {
+                self.losses = losses;
             }
         } else {
             self.eps_old.clone_from(&self.eps);
