@@ -79,6 +79,17 @@ fn restitution_study_writes_csv_svg_front_and_target() {
         assert!(svg.contains(label), "legend lacks {label}");
     }
 
+    // One number varies: the restitution and its reference against dem.auto_fraction.
+    let values = std::fs::read_to_string(dir.path().join(study::VALUES_SVG_FILE)).unwrap();
+    roxmltree::Document::parse(&values).expect("well-formed SVG");
+    for label in [
+        "restitution against dem.auto_fraction",
+        "restitution, runs",
+        "reference: analytic, linear_restitution",
+    ] {
+        assert!(values.contains(label), "study_values.svg lacks {label}");
+    }
+
     // The target: the cheapest of the runs that meet it.
     let t = report.target.as_ref().unwrap();
     let meeting: Vec<usize> = (0..3).filter(|&i| errors[i] <= 0.01).collect();

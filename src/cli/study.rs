@@ -1,7 +1,7 @@
 //! `fluidize study CASE`: the accuracy-against-time study of a scene; its table on stdout.
 
 use crate::cli::error::CliError;
-use crate::study::{self, StudyOptions, StudyReport, CSV_FILE, SVG_FILE};
+use crate::study::{self, StudyOptions, StudyReport, CSV_FILE, SVG_FILE, VALUES_SVG_FILE};
 use clap::Args;
 use std::path::PathBuf;
 
@@ -132,9 +132,16 @@ fn print_report(r: &StudyReport) {
             ),
         }
     }
-    println!(
-        "wrote {} and {}",
-        r.out_dir.join(CSV_FILE).display(),
-        r.out_dir.join(SVG_FILE).display()
-    );
+    let csv = r.out_dir.join(CSV_FILE);
+    let svg = r.out_dir.join(SVG_FILE);
+    if study::values_plot::varied_number(r).is_some() {
+        println!(
+            "wrote {}, {} and {}",
+            csv.display(),
+            svg.display(),
+            r.out_dir.join(VALUES_SVG_FILE).display()
+        );
+    } else {
+        println!("wrote {} and {}", csv.display(), svg.display());
+    }
 }

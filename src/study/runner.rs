@@ -15,6 +15,7 @@ use crate::study::reference::{
 use crate::study::report::{
     write_csv, write_svg, StudyReport, StudyRow, TargetOutcome, CSV_FILE, SVG_FILE,
 };
+use crate::study::values_plot::{write_values_svg, VALUES_SVG_FILE};
 use crate::study::vary::{cartesian, label, parse_vary, particle_side, Varied, BACKEND_KEY};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -243,6 +244,7 @@ pub fn run(opts: &StudyOptions) -> Result<StudyReport, StudyError> {
     })?;
     write_csv(&report.out_dir.join(CSV_FILE), &report)?;
     write_svg(&report.out_dir.join(SVG_FILE), &report)?;
+    write_values_svg(&report.out_dir.join(VALUES_SVG_FILE), &report)?;
     Ok(report)
 }
 
