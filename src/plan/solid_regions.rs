@@ -45,14 +45,33 @@ fn region_boundary_near(r: &SolidRegion, x: Vec3, reach: f64) -> bool {
 /// resolution of one particle per cell.
 pub const OPEN_FRACTION_SAMPLES: usize = 16;
 
+/// The samples along each axis of a cell of sides `h`: [`OPEN_FRACTION_SAMPLES`], but no
+/// closer than 1 / (16 n) of the cell's longest side. Cells within 16:1 keep n on every
+/// axis; along the thin axis of a flat cell fewer samples place a cut as closely in metres
+/// (the volume error stays below that of a cubic cell of the longest side), and the cost
+/// stays that of a cubic cell: a grid of 4 x 4 x 10^6 cells in a round pipe, every cell cut,
+/// took hours with 16^3 samples each.
+pub fn samples_per_axis(h: Vec3) -> [usize; 3] {
+    let n = OPEN_FRACTION_SAMPLES;
+    let longest = h[0].max(h[1]).max(h[2]);
+    std::array::from_fn(|a| {
+        let wanted = (h[a] / longest * (n * n) as f64).ceil();
+        if wanted.is_finite() && wanted >= 1.0 {
+            (wanted as usize).min(n)
+        } else {
+            1
+        }
+    })
+}
+
 /// The share of each cell's volume outside every solid region: 0 for solid cells, 1 for
 /// cells no region boundary comes near, else the share of an n x n x n sub-grid of sample
 /// points (cell-centred) outside every region. Without it a box grid in a round pipe lets
 /// the fluid flow through the part of the wall cells beyond the pipe wall, a bypass free
 /// of particles that robs the bed of drag (cases/triplets_pipe.toml).
 pub fn open_fractions(grid: &Grid, regions: &[SolidRegion], solid: &[bool]) -> Vec<f64> {
-    let n = OPEN_FRACTION_SAMPLES;
     let h = grid.spacing;
+    let n = samples_per_axis(h);
     let reach = 0.5 * vec3::norm(h);
     (0..grid.len())
         .map(|c| {
@@ -64,10 +83,10 @@ pub fn open_fractions(grid: &Grid, regions: &[SolidRegion], solid: &[bool]) -> V
                 return 1.0;
             }
             let mut open = 0usize;
-            for k in 0..n {
-                for j in 0..n {
-                    for i in 0..n {
-                        let f = |m: usize, a: usize| ((m as f64 + 0.5) / n as f64 - 0.5) * h[a];
+            for k in 0..n[2] {
+                for j in 0..n[1] {
+                    for i in 0..n[0] {
+                        let f = |m: usize, a: usize| ((m as f64 + 0.5) / n[a] as f64 - 0.5) * h[a];
                         let x = [x0[0] + f(i, 0), x0[1] + f(j, 1), x0[2] + f(k, 2)];
                         if !regions.iter().any(|r| region_contains(r, x)) {
                             open += 1;
@@ -75,7 +94,7 @@ pub fn open_fractions(grid: &Grid, regions: &[SolidRegion], solid: &[bool]) -> V
                     }
                 }
             }
-            open as f64 / (n * n * n) as f64
+            open as f64 / (n[0] * n[1] * n[2]) as f64
         })
         .collect()
 }
@@ -83,6 +102,29 @@ pub fn open_fractions(grid: &Grid, regions: &[SolidRegion], solid: &[bool]) -> V
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn flat_cells_are_sampled_no_closer_than_cubic_ones() {
+        assert_eq!(samples_per_axis([1e-3, 2e-3, 1.6e-2]), [16, 16, 16]);
+        assert_eq!(samples_per_axis([1e-2, 1e-2, 1e-4]), [16, 16, 3]);
+        assert_eq!(samples_per_axis([6e-3, 6e-3, 1e-9]), [16, 16, 1]);
+        // A thin slab of a round pipe: the cut, along the slab, is placed as on a cube.
+        let r = 0.0127;
+        let grid = Grid::new([-r, -r, 0.0], [r, r, 1e-6], [5, 5, 1], [false; 3]);
+        let pipe = [SolidRegion::OutsideCylinder {
+            point: [0.0; 3],
+            axis: [0.0, 0.0, 1.0],
+            radius: r,
+        }];
+        let solid: Vec<bool> = (0..grid.len())
+            .map(|c| region_contains(&pipe[0], grid.centre(grid.ijk(c))))
+            .collect();
+        let cube = Grid::new([-r, -r, 0.0], [r, r, 2.0 * r / 5.0], [5, 5, 1], [false; 3]);
+        assert_eq!(
+            open_fractions(&grid, &pipe, &solid),
+            open_fractions(&cube, &pipe, &solid)
+        );
+    }
 
     #[test]
     fn open_fractions_of_a_round_pipe_sum_to_its_section() {
