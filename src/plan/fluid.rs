@@ -116,19 +116,6 @@ pub fn fluid_plan(
             config.boundaries[a][side] = b;
         }
     }
-    if !f.solid.is_empty() {
-        let solid: Vec<bool> = (0..grid.len())
-            .map(|c| {
-                let x = grid.centre(grid.ijk(c));
-                f.solid.iter().any(|r| region_contains(r, x))
-            })
-            .collect();
-        // The share of each cell open to the flow, 1 to 0 (cut cells at the boundary): the
-        // coupling multiplies the void fraction the fluid sees by it and inlets deliver
-        // over it, so that the part of a cut cell beyond the wall carries no flow.
-        config.open_fraction = open_fractions(&grid, &f.solid, &solid);
-        config.solid = solid;
-    }
     effects.push(Effect::Fluid);
 
     // Limits of the CFD step.
@@ -319,6 +306,21 @@ pub fn fluid_plan(
         )?;
     } else {
         checked::step_count(scene, key, value, "DEM steps", f64::INFINITY, 1.0)?;
+    }
+    // After every check above: the solid cells and the open shares cost a pass over the
+    // grid (and samples in every cut cell), which a refused scene should not wait for.
+    if !f.solid.is_empty() {
+        let solid: Vec<bool> = (0..grid.len())
+            .map(|c| {
+                let x = grid.centre(grid.ijk(c));
+                f.solid.iter().any(|r| region_contains(r, x))
+            })
+            .collect();
+        // The share of each cell open to the flow, 1 to 0 (cut cells at the boundary): the
+        // coupling multiplies the void fraction the fluid sees by it and inlets deliver
+        // over it, so that the part of a cut cell beyond the wall carries no flow.
+        config.open_fraction = open_fractions(&grid, &f.solid, &solid);
+        config.solid = solid;
     }
     Ok((
         FluidPlan {
