@@ -91,12 +91,19 @@ pub fn neighbourhood_void_fraction_into(
         .collect();
     let half = length.map(|l| 0.5 * l);
     let h3 = h * h * h;
+    // The particles of one bin lie together in `sorted` and share their neighbour bins:
+    // the ranges of those bins are found once per bin, not once per particle (the binary
+    // searches were most of the cost). Each particle sums its neighbours in the same order
+    // as before (bins by dz, dy, dx, then sorted order), so the result is the same.
     let mut seen: Vec<i64> = Vec::with_capacity(27);
-    for i in 0..n {
-        let xi = position[i];
-        let b = bin_of(&xi);
-        let mut solid = 0.0;
+    let mut ranges: Vec<(usize, usize)> = Vec::with_capacity(27);
+    let mut first = 0;
+    while first < n {
+        let key = keys[first];
+        let last = first + keys[first..].partition_point(|k| *k == key);
+        let b = bin_of(&position[order[first].1]);
         seen.clear();
+        ranges.clear();
         for dz in -1..=1 {
             for dy in -1..=1 {
                 for dx in -1..=1 {
@@ -117,36 +124,43 @@ pub fn neighbourhood_void_fraction_into(
                     seen.push(key);
                     let from = keys.partition_point(|k| *k < key);
                     let to = from + keys[from..].partition_point(|k| *k == key);
-                    for (xj, vj) in &sorted[from..to] {
-                        let mut w = 1.0;
-                        for k in 0..3 {
-                            let mut r = xj[k] - xi[k];
-                            if grid.periodic[k] {
-                                if r > half[k] {
-                                    r -= length[k];
-                                } else if r < -half[k] {
-                                    r += length[k];
-                                }
-                            }
-                            let t = 1.0 - r.abs() / h;
-                            if t <= 0.0 {
-                                w = 0.0;
-                                break;
-                            }
-                            w *= t;
-                        }
-                        solid += vj * w;
+                    if to > from {
+                        ranges.push((from, to));
                     }
                 }
             }
         }
-        let mut share = 1.0;
-        for k in 0..3 {
-            if !grid.periodic[k] {
-                share *= tent_share(xi[k], grid.min[k], grid.max[k], h);
+        for &(_, i) in &order[first..last] {
+            let xi = position[i];
+            let mut solid = 0.0;
+            for &(from, to) in &ranges {
+                for (xj, vj) in &sorted[from..to] {
+                    // Without branches on the weights (a weight clamped to 0 adds +0): the
+                    // same sum as stopping at the first axis out of reach, faster.
+                    let mut w = 1.0;
+                    for k in 0..3 {
+                        let mut r = xj[k] - xi[k];
+                        if grid.periodic[k] {
+                            if r > half[k] {
+                                r -= length[k];
+                            } else if r < -half[k] {
+                                r += length[k];
+                            }
+                        }
+                        w *= (1.0 - r.abs() / h).max(0.0);
+                    }
+                    solid += vj * w;
+                }
             }
+            let mut share = 1.0;
+            for k in 0..3 {
+                if !grid.periodic[k] {
+                    share *= tent_share(xi[k], grid.min[k], grid.max[k], h);
+                }
+            }
+            out[i] = (1.0 - solid / (h3 * share)).clamp(min_void_fraction, 1.0);
         }
-        out[i] = (1.0 - solid / (h3 * share)).clamp(min_void_fraction, 1.0);
+        first = last;
     }
 }
 
