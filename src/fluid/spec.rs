@@ -72,13 +72,16 @@ pub struct FluidSpec {
     pub pressure_max_iterations: usize,
     /// A step whose Courant number exceeds this is a blow-up (PISO is accurate below 1).
     pub max_cfl: f64,
+    /// Threads of the native solver (the run's: the plan's `threads`); 1: none of its own.
+    /// The results are the same to the bit for any count.
+    pub threads: usize,
 }
 
 impl FluidSpec {
     /// Defaults: model A, upwind convection, no gravity, no-slip walls on the non-periodic faces (periodic
     /// faces where the grid is periodic), no solid cells, fluid at rest, 2 PISO correctors,
     /// a predictor of at most 20 sweeps to 1e-6, pressure tolerance 1e-9 (relative 0.01 in
-    /// the correctors before the last) with at most 2000 iterations, CFL limit 5.
+    /// the correctors before the last) with at most 2000 iterations, CFL limit 5, one thread.
     pub fn new(grid: Grid, density: f64, viscosity: f64) -> FluidSpec {
         let boundaries = std::array::from_fn(|a| {
             if grid.periodic[a] {
@@ -105,6 +108,7 @@ impl FluidSpec {
             pressure_relative_tolerance: 0.01,
             pressure_max_iterations: 2000,
             max_cfl: 5.0,
+            threads: 1,
         }
     }
 }

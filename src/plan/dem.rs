@@ -195,7 +195,24 @@ pub fn dem_plan(
         .cloned()
         .fold(0.0, f64::max);
     let skin = scene.dem.skin * 2.0 * r_max;
-    let threads = match scene.dem.threads {
+    let threads = threads(scene)?;
+
+    Ok(DemPlan {
+        dt,
+        steps,
+        limits,
+        fraction_of_limit: fraction,
+        skin,
+        threads,
+        contact,
+        impact_velocity,
+    })
+}
+
+/// The run's thread count (`dem.threads`, `--threads`; 0: one per core), at most
+/// [`machine::max_threads`]: the DEM's and the native fluid's.
+pub fn threads(scene: &Scene) -> Result<usize, PlanError> {
+    Ok(match scene.dem.threads {
         0 => machine::cores(),
         n if n > machine::max_threads() => {
             return Err(checked::refuse(
@@ -212,16 +229,5 @@ pub fn dem_plan(
             ))
         }
         n => n,
-    };
-
-    Ok(DemPlan {
-        dt,
-        steps,
-        limits,
-        fraction_of_limit: fraction,
-        skin,
-        threads,
-        contact,
-        impact_velocity,
     })
 }

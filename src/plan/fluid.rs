@@ -72,6 +72,8 @@ pub fn fluid_plan(
     config.initial_velocity = f.initial_velocity;
     config.piso_correctors = f.correctors;
     config.pressure_tolerance = f.pressure_tolerance;
+    // The run's one thread count (`dem.threads`, `--threads`), checked by the DEM plan.
+    config.threads = dem.threads;
     let mut inlet_speed: f64 = 0.0;
     for (a, sides) in f.boundaries.by_axis().iter().enumerate() {
         for (side, (_, spec)) in sides.iter().enumerate() {

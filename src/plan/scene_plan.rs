@@ -117,7 +117,7 @@ impl Plan {
                 limits: Vec::new(),
                 fraction_of_limit: f64::NAN,
                 skin: 0.0,
-                threads: 1,
+                threads: crate::plan::dem::threads(scene)?,
                 contact: contact_plan(scene, false),
                 impact_velocity: f64::NAN,
             }

@@ -35,6 +35,8 @@ pub(crate) struct FaceSet {
     pub axis: usize,
     /// Faces per axis.
     pub dims: [usize; 3],
+    /// The grid's periodic axes (the face grid wraps along them).
+    pub periodic: [bool; 3],
     pub kind: Vec<FaceKind>,
     /// The cell on the low side and on the high side (NONE outside the grid).
     pub cells: Vec<[u32; 2]>,
@@ -143,6 +145,7 @@ fn build_kinds(
     FaceSet {
         axis: d,
         dims,
+        periodic: grid.periodic,
         kind,
         cells,
         neighbours: Vec::new(),

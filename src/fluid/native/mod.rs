@@ -64,6 +64,7 @@ mod checkpoint;
 mod faces;
 pub mod limits;
 mod momentum;
+mod par;
 mod pressure;
 mod setup;
 mod solids_gradient;
@@ -129,6 +130,8 @@ pub struct NativeFluid {
     identity: Vec<bool>,
     matrix: PressureMatrix,
     pcg: PcgSolver,
+    /// The solver's threads (its own pool when more than one).
+    threads: par::Threads,
     velocity: Vec<Vec3>,
     pressure_gradient: Vec<Vec3>,
     /// The pressure gradient the solids feel (`solids_gradient`), Pa/m; empty where it is
@@ -166,7 +169,8 @@ impl FluidSide for NativeFluid {
         dt: f64,
         exchange: &FluidExchange,
     ) -> Result<FluidStepReport, FluidError> {
-        self.step(dt, exchange)
+        let threads = self.threads.clone();
+        threads.install(|| self.step(dt, exchange))
     }
     fn velocity(&self) -> &[Vec3] {
         &self.velocity
@@ -207,3 +211,5 @@ impl FluidSide for NativeFluid {
 
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod threads_tests;

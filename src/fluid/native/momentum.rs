@@ -13,8 +13,10 @@
 //! previous step, which keeps a_P >= sum a_nb (bounded, diagonally dominant) for any dt.
 
 use super::faces::{FaceKind, FaceSet, INLET, NONE, WALL};
+use super::par::{self, piece, Par, SharedMut, PIECE};
 use crate::fluid::spec::{Convection, Formulation};
 use crate::vec3::Vec3;
+use rayon::prelude::*;
 
 /// The assembled equations of one component, one entry per face (fixed faces: a_P = 1,
 /// no neighbours, b = the fixed value).
@@ -59,8 +61,52 @@ pub(crate) struct MomentumInputs<'a> {
 }
 
 /// Assembles the equations of component `fs.axis` from the velocities `u` (this component's
-/// faces, at the old time).
-pub(crate) fn assemble(fs: &FaceSet, u: &[f64], inp: &MomentumInputs, sys: &mut MomentumSystem) {
+/// faces, at the old time), on pieces of faces (element-wise: the same bits on any count).
+pub(crate) fn assemble(
+    par: Par,
+    fs: &FaceSet,
+    u: &[f64],
+    inp: &MomentumInputs,
+    sys: &mut MomentumSystem,
+) {
+    let n = fs.len();
+    let MomentumSystem { ap, an, b, dp } = sys;
+    let run = |p: usize, ap: &mut [f64], an: &mut [[f64; 6]], b: &mut [f64], dp: &mut [f64]| {
+        for (k, f) in piece(p, n).enumerate() {
+            let row = assemble_face(fs, u, inp, f);
+            (ap[k], an[k], b[k], dp[k]) = row;
+        }
+    };
+    if par != Par::SEQUENTIAL && n > PIECE {
+        (
+            ap.par_chunks_mut(PIECE),
+            an.par_chunks_mut(PIECE),
+            b.par_chunks_mut(PIECE),
+            dp.par_chunks_mut(PIECE),
+        )
+            .into_par_iter()
+            .enumerate()
+            .for_each(|(p, (ap, an, b, dp))| run(p, ap, an, b, dp));
+    } else {
+        let chunks = ap
+            .chunks_mut(PIECE)
+            .zip(an.chunks_mut(PIECE))
+            .zip(b.chunks_mut(PIECE))
+            .zip(dp.chunks_mut(PIECE));
+        for (p, (((ap, an), b), dp)) in chunks.enumerate() {
+            run(p, ap, an, b, dp);
+        }
+    }
+}
+
+/// The equation of face `f`: (a_P, a_nb, b, c_p / a_P).
+#[inline(always)]
+fn assemble_face(
+    fs: &FaceSet,
+    u: &[f64],
+    inp: &MomentumInputs,
+    f: usize,
+) -> (f64, [f64; 6], f64, f64) {
     let d = fs.axis;
     let rho = inp.density;
     let mu = inp.viscosity;
@@ -76,13 +122,9 @@ pub(crate) fn assemble(fs: &FaceSet, u: &[f64], inp: &MomentumInputs, sys: &mut 
             inp.ksl[c] / eps[c]
         }
     };
-    for f in 0..fs.len() {
+    {
         if fs.kind[f] == FaceKind::Fixed {
-            sys.ap[f] = 1.0;
-            sys.an[f] = [0.0; 6];
-            sys.b[f] = u[f];
-            sys.dp[f] = 0.0;
-            continue;
+            return (1.0, [0.0; 6], u[f], 0.0);
         }
         let [lo, hi] = fs.cells[f];
         // Face averages of the two cells (one cell on an outlet face).
@@ -192,10 +234,7 @@ pub(crate) fn assemble(fs: &FaceSet, u: &[f64], inp: &MomentumInputs, sys: &mut 
                 }
             }
         }
-        sys.ap[f] = ap;
-        sys.an[f] = an;
-        sys.b[f] = b;
-        sys.dp[f] = c_eps / ap;
+        (ap, an, b, c_eps / ap)
     }
 }
 
@@ -226,14 +265,16 @@ fn deferred_correction(fs: &FaceSet, f: usize, slot: usize, u: &[f64], m: f64) -
 }
 
 /// H(u)/a_P = (b + sum a_nb u_nb) / a_P on the unknown faces; the fixed value elsewhere.
-pub(crate) fn h_over_ap(fs: &FaceSet, sys: &MomentumSystem, u: &[f64], out: &mut [f64]) {
-    for f in 0..fs.len() {
-        if fs.kind[f] == FaceKind::Fixed {
-            out[f] = u[f];
-            continue;
+pub(crate) fn h_over_ap(par: Par, fs: &FaceSet, sys: &MomentumSystem, u: &[f64], out: &mut [f64]) {
+    par.for_pieces(out, |faces, out| {
+        for (o, f) in out.iter_mut().zip(faces) {
+            *o = if fs.kind[f] == FaceKind::Fixed {
+                u[f]
+            } else {
+                (sys.b[f] + neighbour_sum(&fs.neighbours[f], &sys.an[f], u)) / sys.ap[f]
+            };
         }
-        out[f] = (sys.b[f] + neighbour_sum(&fs.neighbours[f], &sys.an[f], u)) / sys.ap[f];
-    }
+    });
 }
 
 #[inline(always)]
@@ -250,8 +291,10 @@ fn neighbour_sum(nbs: &[u32; 6], an: &[f64; 6], u: &[f64]) -> f64 {
 
 /// Gauss-Seidel sweeps of a_P u = b + sum a_nb u_nb - a_P dp grad_p, in place, with the face
 /// pressure gradients given by `grad`, until no face changes by more than `tolerance` (m/s)
-/// in a sweep or `max_sweeps` are done. Returns the sweeps done.
+/// in a sweep or `max_sweeps` are done. Returns the sweeps done. Slab-ordered on the larger
+/// face sets ([`par::slab_phases`]: the slabs of one phase at once), lexicographic below.
 pub(crate) fn predictor_sweeps(
+    par: Par,
     fs: &FaceSet,
     sys: &MomentumSystem,
     grad: &[f64],
@@ -259,16 +302,45 @@ pub(crate) fn predictor_sweeps(
     tolerance: f64,
     u: &mut [f64],
 ) -> usize {
+    let planes = fs.dims[2];
+    let slabs = par::slab_ordered(fs.len(), planes);
+    let phases = if slabs {
+        par::slab_phases(planes, fs.periodic[2])
+    } else {
+        [vec![0..planes], Vec::new(), Vec::new()]
+    };
+    let plane = fs.dims[0] * fs.dims[1];
+    let x = SharedMut::new(u);
     for sweep in 1..=max_sweeps {
         let mut change: f64 = 0.0;
-        for f in 0..fs.len() {
-            if fs.kind[f] == FaceKind::Fixed {
-                continue;
-            }
-            let h = sys.b[f] + neighbour_sum(&fs.neighbours[f], &sys.an[f], u);
-            let new = h / sys.ap[f] - sys.dp[f] * grad[f];
-            change = change.max((new - u[f]).abs());
-            u[f] = new;
+        for slabs in &phases {
+            let changes = par.map(slabs.len(), |s| {
+                let mut change: f64 = 0.0;
+                let faces = slabs[s].start * plane..slabs[s].end * plane;
+                for f in faces {
+                    if fs.kind[f] == FaceKind::Fixed {
+                        continue;
+                    }
+                    // SAFETY: a slab writes its own faces only and reads its own and those
+                    // of the planes next to it, which belong to slabs of other phases
+                    // (`slab_phases`; one slab of all planes when sequential).
+                    unsafe {
+                        let (nbs, an) = (&fs.neighbours[f], &sys.an[f]);
+                        let mut s = 0.0;
+                        for slot in 0..6 {
+                            if an[slot] != 0.0 {
+                                s += an[slot] * x.get(nbs[slot] as usize);
+                            }
+                        }
+                        let h = sys.b[f] + s;
+                        let new = h / sys.ap[f] - sys.dp[f] * grad[f];
+                        change = change.max((new - x.get(f)).abs());
+                        x.set(f, new);
+                    }
+                }
+                change
+            });
+            change = changes.into_iter().fold(change, f64::max);
         }
         if change <= tolerance {
             return sweep;

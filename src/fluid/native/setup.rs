@@ -4,6 +4,7 @@
 use crate::fluid::boundary::{self, Boundary};
 use crate::fluid::native::faces::{self, FaceKind, NONE};
 use crate::fluid::native::momentum::MomentumSystem;
+use crate::fluid::native::par::Threads;
 use crate::fluid::native::pressure::{PcgSolver, Preconditioner, PressureMatrix};
 use crate::fluid::native::NativeFluid;
 use crate::fluid::spec::FluidSpec;
@@ -39,6 +40,7 @@ impl NativeFluid {
             pressure_relative_tolerance,
             pressure_max_iterations,
             max_cfl,
+            threads,
         } = config;
         let positive = |field, v: f64, unit: &str| {
             if v.is_finite() && v > 0.0 {
@@ -139,6 +141,8 @@ impl NativeFluid {
                 &format!("one share in [0, 1] per grid cell ({n}) or none"),
             ));
         }
+        let threads = Threads::new(threads)
+            .map_err(|e| config_error("threads", threads, &format!("threads that start ({e})")))?;
         let faces = faces::build(&grid, &boundaries, &solid);
         let mut outlet_pressure = [[0.0; 2]; 3];
         let mut has_outlet = false;
@@ -245,7 +249,12 @@ impl NativeFluid {
             rhs: vec![0.0; n],
             identity: vec![false; n],
             matrix: PressureMatrix::new(grid.cells, grid.periodic),
-            pcg: PcgSolver::with(n, Preconditioner::for_cells(n)),
+            pcg: {
+                let mut pcg = PcgSolver::with(n, Preconditioner::for_cells(n));
+                pcg.set_par(threads.par());
+                pcg
+            },
+            threads,
             velocity: vec![[0.0; 3]; n],
             pressure_gradient: vec![[0.0; 3]; n],
             solids_pressure_gradient: Vec::new(),

@@ -3,6 +3,7 @@
 
 use crate::fluid::native::faces::{FaceKind, NONE};
 use crate::fluid::native::momentum::{self, MomentumInputs};
+use crate::fluid::native::par::{self, Par, SharedMut};
 use crate::fluid::native::NativeFluid;
 use crate::fluid::{CellLocation, FluidError, FluidExchange, FluidStepReport};
 use crate::vec3::Vec3;
@@ -111,48 +112,64 @@ impl NativeFluid {
         r
     }
 
-    /// Right-hand side of the pressure equation from u_hat; returns the closed-domain defect.
-    pub(super) fn build_pressure_rhs(&mut self, ex: &FluidExchange, dt: f64) -> f64 {
-        let g = self.grid.clone();
+    /// Right-hand side of the pressure equation from u_hat; returns the closed-domain defect
+    /// (its mean: the sum over pieces of planes, added in piece order).
+    pub(super) fn build_pressure_rhs(&mut self, par: Par, ex: &FluidExchange, dt: f64) -> f64 {
+        let g = &self.grid;
         let inv_dx2 = g.spacing.map(|h| 1.0 / (h * h));
-        let mut sum = 0.0;
-        let mut count = 0usize;
-        for k in 0..g.cells[2] {
-            for j in 0..g.cells[1] {
-                for i in 0..g.cells[0] {
-                    let c = g.index(i, j, k);
-                    if self.identity[c] {
-                        self.rhs[c] = self.p[c];
-                        continue;
-                    }
-                    let ijk = [i, j, k];
-                    let mut r = -self.continuity(
-                        ijk,
-                        &self.u_hat,
-                        ex.void_fraction[c],
-                        ex.void_fraction_old[c],
-                        dt,
-                    );
-                    for d in 0..3 {
-                        if !self.active_axis(d) {
+        let mut rhs_v = std::mem::take(&mut self.rhs);
+        let rhs = SharedMut::new(&mut rhs_v);
+        let (pieces, per) = par::plane_pieces(g.cells[2], g.cells[0] * g.cells[1]);
+        let parts = par.map(pieces, |p| {
+            let mut sum = 0.0;
+            let mut count = 0usize;
+            for k in p * per..((p + 1) * per).min(g.cells[2]) {
+                for j in 0..g.cells[1] {
+                    for i in 0..g.cells[0] {
+                        let c = g.index(i, j, k);
+                        if self.identity[c] {
+                            // SAFETY: each piece writes the cells of its own planes only.
+                            unsafe { rhs.set(c, self.p[c]) };
                             continue;
                         }
-                        let fs = &self.faces[d];
-                        for side in 0..2 {
-                            let f = fs.of_cell(ijk, side);
-                            if matches!(fs.kind[f], FaceKind::OutletLow | FaceKind::OutletHigh) {
-                                let w =
-                                    2.0 * self.eps_face[d][f] * self.systems[d].dp[f] * inv_dx2[d];
-                                r += w * self.outlet_pressure[d][side];
+                        let ijk = [i, j, k];
+                        let mut r = -self.continuity(
+                            ijk,
+                            &self.u_hat,
+                            ex.void_fraction[c],
+                            ex.void_fraction_old[c],
+                            dt,
+                        );
+                        for d in 0..3 {
+                            if !self.active_axis(d) {
+                                continue;
+                            }
+                            let fs = &self.faces[d];
+                            for side in 0..2 {
+                                let f = fs.of_cell(ijk, side);
+                                if matches!(fs.kind[f], FaceKind::OutletLow | FaceKind::OutletHigh)
+                                {
+                                    let w = 2.0
+                                        * self.eps_face[d][f]
+                                        * self.systems[d].dp[f]
+                                        * inv_dx2[d];
+                                    r += w * self.outlet_pressure[d][side];
+                                }
                             }
                         }
+                        // SAFETY: as above.
+                        unsafe { rhs.set(c, r) };
+                        sum += r;
+                        count += 1;
                     }
-                    self.rhs[c] = r;
-                    sum += r;
-                    count += 1;
                 }
             }
-        }
+            (sum, count)
+        });
+        self.rhs = rhs_v;
+        let (sum, count) = parts
+            .into_iter()
+            .fold((0.0, 0), |(s, n), (ps, pn)| (s + ps, n + pn));
         if self.has_outlet || count == 0 {
             return 0.0;
         }
@@ -231,6 +248,7 @@ impl NativeFluid {
         self.check_exchange(ex)?;
         let t_new = self.time + dt;
         let clock = Instant::now();
+        let par = self.threads.par();
 
         // Boundary values at the new time, last step's mass fluxes, this step's face eps.
         let inlet: [[Vec3; 2]; 3] =
@@ -240,19 +258,24 @@ impl NativeFluid {
             for &(f, side) in &self.inlet_faces[d] {
                 self.u[d][f as usize] = inlet[d][side as usize][d];
             }
-            for f in 0..fs.len() {
-                let [lo, hi] = fs.cells[f];
-                let (mut e_new, mut e_old, mut n) = (0.0, 0.0, 0.0);
-                for c in [lo, hi] {
-                    if c != NONE {
-                        e_new += ex.void_fraction[c as usize];
-                        e_old += ex.void_fraction_old[c as usize];
-                        n += 1.0;
+            let (u, rho) = (&self.u[d], self.density);
+            let mass_flux = SharedMut::new(&mut self.mass_flux[d]);
+            par.for_pieces(&mut self.eps_face[d], |faces, eps_face| {
+                for (e, f) in eps_face.iter_mut().zip(faces) {
+                    let [lo, hi] = fs.cells[f];
+                    let (mut e_new, mut e_old, mut n) = (0.0, 0.0, 0.0);
+                    for c in [lo, hi] {
+                        if c != NONE {
+                            e_new += ex.void_fraction[c as usize];
+                            e_old += ex.void_fraction_old[c as usize];
+                            n += 1.0;
+                        }
                     }
+                    *e = e_new / n;
+                    // SAFETY: each piece writes its own faces only.
+                    unsafe { mass_flux.set(f, rho * e_old / n * u[f]) };
                 }
-                self.eps_face[d][f] = e_new / n;
-                self.mass_flux[d][f] = self.density * e_old / n * self.u[d][f];
-            }
+            });
             // An inlet gives the superficial velocity (volume in per unit area, as a
             // distributor plate does): the interstitial velocity at the face is U / eps of
             // the adjacent cell, and the inflow is eps u = U whatever the bed next to it.
@@ -279,7 +302,13 @@ impl NativeFluid {
             mass_flux: &self.mass_flux,
         };
         for d in 0..3 {
-            momentum::assemble(&self.faces[d], &self.u[d], &inputs, &mut self.systems[d]);
+            momentum::assemble(
+                par,
+                &self.faces[d],
+                &self.u[d],
+                &inputs,
+                &mut self.systems[d],
+            );
         }
         let t1 = Instant::now();
         self.seconds[0] += (t1 - clock).as_secs_f64();
@@ -298,10 +327,15 @@ impl NativeFluid {
                 .fold(inlet_speed, |m, v| m.max(v.abs()));
             let tolerance = self.momentum_tolerance * scale;
             for d in 0..3 {
-                for f in 0..self.faces[d].len() {
-                    self.face_grad[d][f] = self.face_gradient(d, f);
-                }
+                let mut grad = std::mem::take(&mut self.face_grad[d]);
+                par.for_pieces(&mut grad, |faces, grad| {
+                    for (g, f) in grad.iter_mut().zip(faces) {
+                        *g = self.face_gradient(d, f);
+                    }
+                });
+                self.face_grad[d] = grad;
                 momentum_sweeps += momentum::predictor_sweeps(
+                    par,
                     &self.faces[d],
                     &self.systems[d],
                     &self.face_grad[d],
@@ -331,13 +365,14 @@ impl NativeFluid {
             let tc = Instant::now();
             for d in 0..3 {
                 momentum::h_over_ap(
+                    par,
                     &self.faces[d],
                     &self.systems[d],
                     &self.u[d],
                     &mut self.u_hat[d],
                 );
             }
-            defect = self.build_pressure_rhs(ex, dt);
+            defect = self.build_pressure_rhs(par, ex, dt);
             let mean_before = (!self.has_outlet).then(|| self.mean_fluid_pressure());
             let out = self.pcg.solve(
                 &self.matrix,
@@ -367,12 +402,16 @@ impl NativeFluid {
                 });
             }
             for d in 0..3 {
-                for f in 0..self.faces[d].len() {
-                    if self.faces[d].kind[f] != FaceKind::Fixed {
-                        self.u[d][f] =
-                            self.u_hat[d][f] - self.systems[d].dp[f] * self.face_gradient(d, f);
+                let mut u = std::mem::take(&mut self.u[d]);
+                let (fs, u_hat, dp) = (&self.faces[d], &self.u_hat[d], &self.systems[d].dp);
+                par.for_pieces(&mut u, |faces, u| {
+                    for (u, f) in u.iter_mut().zip(faces) {
+                        if fs.kind[f] != FaceKind::Fixed {
+                            *u = u_hat[f] - dp[f] * self.face_gradient(d, f);
+                        }
                     }
-                }
+                });
+                self.u[d] = u;
             }
             t_pressure += tc.elapsed().as_secs_f64();
         }
@@ -403,25 +442,30 @@ impl NativeFluid {
                 suggested_dt: dt / cfl,
             });
         }
-        let mut continuity_error: f64 = 0.0;
         let g = &self.grid;
-        for k in 0..g.cells[2] {
-            for j in 0..g.cells[1] {
-                for i in 0..g.cells[0] {
-                    let c = g.index(i, j, k);
-                    if !self.identity[c] {
-                        let r = self.continuity(
-                            [i, j, k],
-                            &self.u,
-                            ex.void_fraction[c],
-                            ex.void_fraction_old[c],
-                            dt,
-                        );
-                        continuity_error = continuity_error.max(r.abs() * dt);
+        let (pieces, per) = par::plane_pieces(g.cells[2], g.cells[0] * g.cells[1]);
+        let errors = par.map(pieces, |p| {
+            let mut error: f64 = 0.0;
+            for k in p * per..((p + 1) * per).min(g.cells[2]) {
+                for j in 0..g.cells[1] {
+                    for i in 0..g.cells[0] {
+                        let c = g.index(i, j, k);
+                        if !self.identity[c] {
+                            let r = self.continuity(
+                                [i, j, k],
+                                &self.u,
+                                ex.void_fraction[c],
+                                ex.void_fraction_old[c],
+                                dt,
+                            );
+                            error = error.max(r.abs() * dt);
+                        }
                     }
                 }
             }
-        }
+            error
+        });
+        let continuity_error = errors.into_iter().fold(0.0, f64::max);
         self.last_cfl = cfl;
         self.time = t_new;
         self.seconds[3] += t3.elapsed().as_secs_f64();

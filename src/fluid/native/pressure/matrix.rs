@@ -1,5 +1,10 @@
 //! The matrix of the pressure equation, stored by faces: the diagonal and one coupling per
-//! face, with the row visitor every solver and smoother of the folder sweeps with.
+//! face, with the row visitor every solver and smoother of the folder sweeps with (on all
+//! planes or on a range of them, so that pieces of planes run on the fluid's threads).
+
+use crate::fluid::native::par::{Par, PIECE};
+use rayon::prelude::*;
+use std::ops::Range;
 
 /// The matrix: for every cell the diagonal and the coupling (>= 0) to its neighbour at -1
 /// along each axis (wrapped on periodic axes; 0 where there is none). The coupling to the +1
@@ -30,12 +35,24 @@ impl PressureMatrix {
     /// Visits every cell in index order (or reversed) with its six neighbours as (index, coupling);
     /// missing neighbours have coupling 0 (and index equal to the cell).
     #[inline(always)]
-    pub(super) fn for_each_row(&self, reverse: bool, mut f: impl FnMut(usize, [(usize, f64); 6])) {
+    pub(super) fn for_each_row(&self, reverse: bool, f: impl FnMut(usize, [(usize, f64); 6])) {
+        self.for_each_row_in(0..self.cells[2], reverse, f);
+    }
+
+    /// [`PressureMatrix::for_each_row`] on the cells of the planes (k) `planes` only.
+    #[inline(always)]
+    pub(super) fn for_each_row_in(
+        &self,
+        planes: Range<usize>,
+        reverse: bool,
+        mut f: impl FnMut(usize, [(usize, f64); 6]),
+    ) {
         let [nx, ny, nz] = self.cells;
         let [px, py, pz] = self.periodic;
         let [lx, ly, lz] = &self.low;
-        for kk in 0..nz {
-            let k = if reverse { nz - 1 - kk } else { kk };
+        let (first, count) = (planes.start, planes.len());
+        for kk in 0..count {
+            let k = first + if reverse { count - 1 - kk } else { kk };
             for jj in 0..ny {
                 let j = if reverse { ny - 1 - jj } else { jj };
                 let row = nx * (j + ny * k);
@@ -119,15 +136,55 @@ impl PressureMatrix {
         }
     }
 
-    /// y = A x.
-    pub fn apply(&self, x: &[f64], y: &mut [f64]) {
-        let diag = &self.diag;
-        self.for_each_row(false, |c, nb| {
-            let mut s = diag[c] * x[c];
-            for (n, w) in nb {
-                s -= w * x[n];
+    /// Cells per plane.
+    pub fn plane(&self) -> usize {
+        self.cells[0] * self.cells[1]
+    }
+
+    /// Planes per piece of an element-wise loop (about [`PIECE`] cells).
+    pub fn planes_per_piece(&self) -> usize {
+        (PIECE / self.plane().max(1)).max(1)
+    }
+
+    /// `f(planes, y)` on pieces of whole planes of the cell vector `y` (`y` of those planes).
+    pub fn for_plane_pieces(
+        &self,
+        par: Par,
+        y: &mut [f64],
+        f: impl Fn(Range<usize>, &mut [f64]) + Sync + Send,
+    ) {
+        let (plane, per, nz) = (self.plane(), self.planes_per_piece(), self.cells[2]);
+        let chunk = plane * per;
+        if par != Par::SEQUENTIAL && nz > per {
+            y.par_chunks_mut(chunk).enumerate().for_each(|(p, y)| {
+                f(p * per..((p + 1) * per).min(nz), y);
+            });
+        } else {
+            for (p, y) in y.chunks_mut(chunk).enumerate() {
+                f(p * per..((p + 1) * per).min(nz), y);
             }
-            y[c] = s;
+        }
+    }
+
+    /// y = A x.
+    #[cfg(test)]
+    pub fn apply(&self, x: &[f64], y: &mut [f64]) {
+        self.apply_par(Par::SEQUENTIAL, x, y);
+    }
+
+    /// y = A x, on pieces of planes.
+    pub fn apply_par(&self, par: Par, x: &[f64], y: &mut [f64]) {
+        let diag = &self.diag;
+        let plane = self.plane();
+        self.for_plane_pieces(par, y, |planes, y| {
+            let offset = planes.start * plane;
+            self.for_each_row_in(planes, false, |c, nb| {
+                let mut s = diag[c] * x[c];
+                for (n, w) in nb {
+                    s -= w * x[n];
+                }
+                y[c - offset] = s;
+            });
         });
     }
 }

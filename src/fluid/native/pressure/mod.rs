@@ -25,6 +25,7 @@ mod multigrid;
 pub(crate) use self::matrix::PressureMatrix;
 use self::mic::Mic;
 use self::multigrid::Multigrid;
+use crate::fluid::native::par::{piece, Par, SharedMut, PIECE};
 
 /// From this many cells the pressure solve takes the multigrid preconditioner.
 pub(crate) const MULTIGRID_FROM_CELLS: usize = 500;
@@ -80,6 +81,8 @@ pub(crate) struct PcgSolver {
     precon: Precon,
     /// The preconditioner matches the matrix (reset by [`PcgSolver::invalidate`]).
     factored: bool,
+    /// How the loops run (the result is the same either way).
+    par: Par,
 }
 
 /// max |v| and where.
@@ -100,8 +103,57 @@ fn max_abs(v: &[f64]) -> (f64, usize) {
     (m, at)
 }
 
+/// a . b over the fixed pieces of [`Par::sum`] (the same bits on any thread count).
+fn dot_par(par: Par, a: &[f64], b: &[f64]) -> f64 {
+    par.sum(a.len(), |r| {
+        a[r.clone()].iter().zip(&b[r]).map(|(x, y)| x * y).sum()
+    })
+}
+
+#[cfg(test)]
 fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+    dot_par(Par::SEQUENTIAL, a, b)
+}
+
+/// x += alpha s, r -= alpha q; returns max |r|, its cell, and whether some r is NaN (the
+/// first maximum in index order, as one pass would find it).
+fn update(
+    par: Par,
+    alpha: f64,
+    s: &[f64],
+    q: &[f64],
+    x: &mut [f64],
+    r: &mut [f64],
+) -> (f64, usize, bool) {
+    let (xs, rs) = (SharedMut::new(x), SharedMut::new(r));
+    let parts = par.map(s.len().div_ceil(PIECE), |p| {
+        let (mut res, mut worst, mut nan) = (0.0, 0, false);
+        for c in piece(p, s.len()) {
+            // SAFETY: each piece reads and writes its own cells only.
+            let rc = unsafe {
+                xs.set(c, xs.get(c) + alpha * s[c]);
+                let rc = rs.get(c) - alpha * q[c];
+                rs.set(c, rc);
+                rc
+            };
+            // NaN fails the comparison and is flagged.
+            if rc.abs() > res {
+                res = rc.abs();
+                worst = c;
+            }
+            nan |= rc.is_nan();
+        }
+        (res, worst, nan)
+    });
+    let (mut res, mut worst, mut nan) = (0.0, 0, false);
+    for (m, at, n) in parts {
+        if m > res {
+            res = m;
+            worst = at;
+        }
+        nan |= n;
+    }
+    (res, worst, nan)
 }
 
 impl PcgSolver {
@@ -123,6 +175,15 @@ impl PcgSolver {
                 Preconditioner::Multigrid => Precon::Multigrid(Box::default()),
             },
             factored: false,
+            par: Par::SEQUENTIAL,
+        }
+    }
+
+    /// Runs the solver's loops on the current pool's threads (`Par`), or not.
+    pub fn set_par(&mut self, par: Par) {
+        self.par = par;
+        if let Precon::Multigrid(p) = &mut self.precon {
+            p.par = par;
         }
     }
 
@@ -160,9 +221,12 @@ impl PcgSolver {
     ) -> PcgOutcome {
         let n = m.len();
         if self.r.len() != n {
+            let par = self.par;
             *self = PcgSolver::with(n, self.preconditioner());
+            self.set_par(par);
         }
-        m.apply(x, &mut self.q);
+        let par = self.par;
+        m.apply_par(par, x, &mut self.q);
         for c in 0..n {
             self.r[c] = rhs[c] - self.q[c];
         }
@@ -185,10 +249,10 @@ impl PcgSolver {
         }
         self.precondition(m);
         self.s.copy_from_slice(&self.z);
-        let mut rz = dot(&self.r, &self.z);
+        let mut rz = dot_par(par, &self.r, &self.z);
         for it in 1..=max_iterations {
-            m.apply(&self.s, &mut self.q);
-            let sq = dot(&self.s, &self.q);
+            m.apply_par(par, &self.s, &mut self.q);
+            let sq = dot_par(par, &self.s, &self.q);
             if sq.is_nan() || sq <= 0.0 || !rz.is_finite() {
                 return PcgOutcome {
                     iterations: it,
@@ -198,18 +262,9 @@ impl PcgSolver {
                 };
             }
             let alpha = rz / sq;
-            (res, worst) = (0.0, 0);
-            for c in 0..n {
-                x[c] += alpha * self.s[c];
-                let r = self.r[c] - alpha * self.q[c];
-                self.r[c] = r;
-                // NaN fails the comparison and is caught below.
-                if r.abs() > res {
-                    res = r.abs();
-                    worst = c;
-                }
-            }
-            if self.r.iter().any(|r| r.is_nan()) {
+            let nan;
+            (res, worst, nan) = update(par, alpha, &self.s, &self.q, x, &mut self.r);
+            if nan {
                 res = f64::NAN;
             }
             if res <= tolerance {
@@ -229,12 +284,15 @@ impl PcgSolver {
                 };
             }
             self.precondition(m);
-            let rz_new = dot(&self.r, &self.z);
+            let rz_new = dot_par(par, &self.r, &self.z);
             let beta = rz_new / rz;
             rz = rz_new;
-            for c in 0..n {
-                self.s[c] = self.z[c] + beta * self.s[c];
-            }
+            let z = &self.z;
+            par.for_pieces(&mut self.s, |cells, s| {
+                for (s, z) in s.iter_mut().zip(&z[cells]) {
+                    *s = z + beta * *s;
+                }
+            });
         }
         PcgOutcome {
             iterations: max_iterations,

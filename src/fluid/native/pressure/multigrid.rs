@@ -42,6 +42,7 @@
 //! 0, a symmetric semi-definite inverse on the coarsest level; the caller restores the mean.
 
 use super::matrix::PressureMatrix;
+use crate::fluid::native::par::{self, Par, SharedMut};
 
 /// Gauss-Seidel sweeps before (forward) and after (backward) the coarse correction.
 pub(super) const SWEEPS: usize = 2;
@@ -72,6 +73,8 @@ pub(super) struct Multigrid {
     b: Vec<Vec<f64>>,
     /// The coarsest level's factor.
     dense: Dense,
+    /// How the cycle's loops run (the result is the same either way).
+    pub par: Par,
 }
 
 /// The coarser grid's cell counts, and which axes were halved; None when no axis has two
@@ -150,6 +153,7 @@ impl Multigrid {
             self.dense.solve(r, z);
             return;
         }
+        let par = self.par;
         // Down: smooth, restrict the residual.
         for l in 0..levels {
             let xf = &mut self.x[..l];
@@ -159,11 +163,11 @@ impl Multigrid {
             } else {
                 (&self.coarse[l - 1], &bf[l - 1][..], &mut xf[l - 1][..])
             };
-            x.iter_mut().for_each(|v| *v = 0.0);
+            a.for_plane_pieces(par, x, |_, x| x.iter_mut().for_each(|v| *v = 0.0));
             for _ in 0..SWEEPS {
-                gauss_seidel(a, &self.inv_diag[l], b, x, false);
+                gauss_seidel(par, a, &self.inv_diag[l], b, x, false);
             }
-            restrict_residual(a, b, x, &self.map[l], &mut bc[0]);
+            restrict_residual(par, a, b, x, &self.map[l], &self.coarse[l], &mut bc[0]);
         }
         // The coarsest level.
         self.dense
@@ -176,42 +180,95 @@ impl Multigrid {
             } else {
                 (&self.coarse[l - 1], &self.b[l - 1][..], &mut xf[l - 1][..])
             };
-            for (c, &to) in self.map[l].iter().enumerate() {
-                if to != NONE {
-                    x[c] += xc[0][to as usize];
+            let (map, xc, plane) = (&self.map[l], &xc[0], a.plane());
+            a.for_plane_pieces(par, x, |planes, x| {
+                let offset = planes.start * plane;
+                for (v, &to) in x.iter_mut().zip(&map[offset..]) {
+                    if to != NONE {
+                        *v += xc[to as usize];
+                    }
                 }
-            }
+            });
             for _ in 0..SWEEPS {
-                gauss_seidel(a, &self.inv_diag[l], b, x, true);
+                gauss_seidel(par, a, &self.inv_diag[l], b, x, true);
             }
         }
     }
 }
 
-/// One Gauss-Seidel sweep of `a x = b`, in index order or reversed.
-fn gauss_seidel(a: &PressureMatrix, inv_diag: &[f64], b: &[f64], x: &mut [f64], reverse: bool) {
-    a.for_each_row(reverse, |c, nb| {
-        let mut s = b[c];
-        for (n, w) in nb {
-            s += w * x[n];
-        }
-        x[c] = s * inv_diag[c];
-    });
-}
-
-/// bc = P^T (b - a x).
-fn restrict_residual(a: &PressureMatrix, b: &[f64], x: &[f64], map: &[u32], bc: &mut [f64]) {
-    bc.iter_mut().for_each(|v| *v = 0.0);
-    let diag = &a.diag;
-    a.for_each_row(false, |c, nb| {
-        let to = map[c];
-        if to != NONE {
-            let mut s = b[c] - diag[c] * x[c];
+/// One Gauss-Seidel sweep of `a x = b`, in index order or reversed; slab-ordered
+/// ([`par::slab_phases`]) on the larger levels, its slabs of one phase at once.
+fn gauss_seidel(
+    par: Par,
+    a: &PressureMatrix,
+    inv_diag: &[f64],
+    b: &[f64],
+    x: &mut [f64],
+    reverse: bool,
+) {
+    let nz = a.cells[2];
+    if !par::slab_ordered(a.len(), nz) {
+        a.for_each_row(reverse, |c, nb| {
+            let mut s = b[c];
             for (n, w) in nb {
                 s += w * x[n];
             }
-            bc[to as usize] += s;
-        }
+            x[c] = s * inv_diag[c];
+        });
+        return;
+    }
+    let phases = par::slab_phases(nz, a.periodic[2]);
+    let x = SharedMut::new(x);
+    let order: [usize; 3] = if reverse { [2, 1, 0] } else { [0, 1, 2] };
+    for p in order {
+        let slabs = &phases[p];
+        par.for_each(slabs.len(), |s| {
+            // SAFETY: a slab writes its own cells only and reads its own and the planes
+            // next to it, which belong to slabs of other phases (`slab_phases`): no other
+            // thread writes them meanwhile.
+            a.for_each_row_in(slabs[s].clone(), reverse, |c, nb| unsafe {
+                let mut v = b[c];
+                for (n, w) in nb {
+                    v += w * x.get(n);
+                }
+                x.set(c, v * inv_diag[c]);
+            });
+        });
+    }
+}
+
+/// bc = P^T (b - a x), on pieces of the coarse planes (`coarse`'s grid), each coarse cell
+/// summed over its members in index order.
+fn restrict_residual(
+    par: Par,
+    a: &PressureMatrix,
+    b: &[f64],
+    x: &[f64],
+    map: &[u32],
+    coarse: &PressureMatrix,
+    bc: &mut [f64],
+) {
+    let diag = &a.diag;
+    let (nz, coarse_plane) = (a.cells[2], coarse.plane());
+    let halved = nz > 1;
+    coarse.for_plane_pieces(par, bc, |planes, bc| {
+        bc.iter_mut().for_each(|v| *v = 0.0);
+        let offset = planes.start * coarse_plane;
+        let fine = if halved {
+            2 * planes.start..(2 * planes.end).min(nz)
+        } else {
+            planes
+        };
+        a.for_each_row_in(fine, false, |c, nb| {
+            let to = map[c];
+            if to != NONE {
+                let mut s = b[c] - diag[c] * x[c];
+                for (n, w) in nb {
+                    s += w * x[n];
+                }
+                bc[to as usize - offset] += s;
+            }
+        });
     });
 }
 
