@@ -24,6 +24,8 @@ pub const FLUID_BENCH_FILE: &str = "bench_fluid.json";
 #[derive(Debug, Clone, Serialize)]
 pub struct FluidBenchRow {
     pub side: String,
+    /// The run's threads (`dem.threads`): the native fluid's (OpenFOAM's solver is serial).
+    pub threads: usize,
     pub cells: usize,
     pub steps: u64,
     /// Seconds in the fluid side per step (the solver's stages).
@@ -43,8 +45,12 @@ pub struct FluidBenchRow {
 pub struct FluidBenchReport {
     pub case: String,
     pub rows: Vec<FluidBenchRow>,
-    /// OpenFOAM's fluid step over the native one.
+    /// OpenFOAM's fluid step over the native one on the first thread count (NaN without
+    /// OpenFOAM).
     pub openfoam_over_native: f64,
+    /// The native fluid step on the first thread count over that on each other count,
+    /// `native_T_threads`: the speed-up of the threads.
+    pub threads_speedup: std::collections::BTreeMap<String, f64>,
     /// Seconds per coupling step copying the fields into and out of the segment.
     pub exchange_copy_s: f64,
     /// Seconds per handshake (publish, the peer's answer), from shmEcho round trips.
@@ -79,8 +85,16 @@ fn mean_pressure_iterations(dir: &Path) -> f64 {
     sum / n
 }
 
-/// Runs the benchmark of the fluid sides on `case` (with `set` applied) into `out`.
-pub fn run(case: &Path, set: &[String], out: &Path) -> Result<FluidBenchReport, BenchError> {
+/// Runs the benchmark of the fluid sides on `case` (with `set` applied) into `out`: the
+/// native fluid on each of `threads` (`dem.threads`, the run's one count), then OpenFOAM
+/// (unless `openfoam` is false) on the first.
+pub fn run(
+    case: &Path,
+    set: &[String],
+    threads: &[usize],
+    openfoam: bool,
+    out: &Path,
+) -> Result<FluidBenchReport, BenchError> {
     let (_, plan0) = case::load(case, set)?;
     let Some(f) = &plan0.fluid else {
         return Err(BenchError::NoFluid {
@@ -102,19 +116,34 @@ pub fn run(case: &Path, set: &[String], out: &Path) -> Result<FluidBenchReport, 
     set.push(format!("output.interval={:e}", f.dt));
     set.push("output.csv=true".into());
     set.push("output.vtk=false".into());
-    let (_, plan) = case::load(case, &set)?;
-    let cells = plan.fluid.as_ref().expect("a fluid").config.grid.len();
+    let threads = if threads.is_empty() {
+        &[1][..]
+    } else {
+        threads
+    };
+    let mut runs: Vec<(FluidBackend, usize)> =
+        threads.iter().map(|t| (FluidBackend::Native, *t)).collect();
+    if openfoam {
+        runs.push((FluidBackend::OpenFoam, threads[0]));
+    }
     let mut rows = Vec::new();
     let mut copy_per_step = 0.0;
-    for side in [FluidBackend::Native, FluidBackend::OpenFoam] {
+    let mut cells = 0;
+    let mut name = String::new();
+    for (side, t) in runs {
+        let mut set = set.clone();
+        set.push(format!("dem.threads={t}"));
+        let (_, plan) = case::load(case, &set)?;
+        cells = plan.fluid.as_ref().expect("a fluid").config.grid.len();
+        name.clone_from(&plan.name);
         eprintln!(
-            "fluid {}: {} cells, {} steps ...",
+            "fluid {} ({t} threads): {} cells, {} steps ...",
             side.name(),
             cells,
             FLUID_BENCH_STEPS
         );
         let opts = RunOptions {
-            out_dir: out.join(format!("fluid_{}", side.name())),
+            out_dir: out.join(format!("fluid_{}_{t}", side.name())),
             quiet: true,
             fluid: side,
             ..Default::default()
@@ -136,6 +165,7 @@ pub fn run(case: &Path, set: &[String], out: &Path) -> Result<FluidBenchReport, 
         }
         rows.push(FluidBenchRow {
             side: side.name().into(),
+            threads: t,
             cells,
             steps,
             fluid_step_s: fluid_s / steps as f64,
@@ -151,14 +181,35 @@ pub fn run(case: &Path, set: &[String], out: &Path) -> Result<FluidBenchReport, 
             },
         });
     }
-    let handshake = handshake_seconds(cells, out)?;
-    let of = &rows[1];
+    let native = &rows[0];
+    let threads_speedup = rows[1..]
+        .iter()
+        .filter(|r| r.side == FluidBackend::Native.name())
+        .map(|r| {
+            (
+                format!("native_{}_threads", r.threads),
+                native.fluid_step_s / r.fluid_step_s,
+            )
+        })
+        .collect();
+    let (of_over_native, handshake, fraction) = match rows.last().filter(|_| openfoam) {
+        Some(of) => {
+            let handshake = handshake_seconds(cells, out)?;
+            (
+                of.fluid_step_s / native.fluid_step_s,
+                handshake,
+                (copy_per_step + handshake) / of.coupled_step_s,
+            )
+        }
+        None => (f64::NAN, f64::NAN, f64::NAN),
+    };
     let report = FluidBenchReport {
-        case: plan.name.clone(),
-        openfoam_over_native: of.fluid_step_s / rows[0].fluid_step_s,
+        case: name,
+        openfoam_over_native: of_over_native,
+        threads_speedup,
         exchange_copy_s: copy_per_step,
         handshake_s: handshake,
-        exchange_fraction: (copy_per_step + handshake) / of.coupled_step_s,
+        exchange_fraction: fraction,
         rows,
     };
     std::fs::create_dir_all(out).map_err(BenchError::write(out))?;

@@ -32,6 +32,9 @@ pub struct BenchArgs {
     /// Skip the DEM benchmark (with --fluid-case: the fluid sides only).
     #[arg(long)]
     no_dem: bool,
+    /// Skip the OpenFOAM fluid run of --fluid-case (the native rows only, e.g. at 1e6 cells).
+    #[arg(long)]
+    no_openfoam: bool,
 }
 
 /// Runs the benchmarks asked for, the DEM one first, and prints each table.
@@ -50,11 +53,17 @@ pub fn bench(args: BenchArgs) -> Result<(), CliError> {
         print_dem_report(&report);
     }
     if let Some(case) = args.fluid_case {
-        let report =
-            fluid::run(&case, &args.fluid_set, &out).map_err(|source| CliError::FluidBench {
-                case,
-                source: Box::new(source),
-            })?;
+        let report = fluid::run(
+            &case,
+            &args.fluid_set,
+            &args.threads,
+            !args.no_openfoam,
+            &out,
+        )
+        .map_err(|source| CliError::FluidBench {
+            case,
+            source: Box::new(source),
+        })?;
         print_fluid_report(&report);
     }
     Ok(())
@@ -132,19 +141,26 @@ fn print_dem_report(r: &BenchReport) {
 fn print_fluid_report(r: &FluidBenchReport) {
     println!("fluid benchmark `{}`", r.case);
     println!(
-        "{:<10} {:>8} {:>6} {:>14} {:>16} {:>14}",
-        "fluid", "cells", "steps", "fluid step s", "coupled step s", "cell-steps/s"
+        "{:<10} {:>7} {:>8} {:>6} {:>14} {:>16} {:>14}",
+        "fluid", "threads", "cells", "steps", "fluid step s", "coupled step s", "cell-steps/s"
     );
     for row in &r.rows {
         println!(
-            "{:<10} {:>8} {:>6} {:>14.4e} {:>16.4e} {:>14.4e}",
+            "{:<10} {:>7} {:>8} {:>6} {:>14.4e} {:>16.4e} {:>14.4e}",
             row.side,
+            row.threads,
             row.cells,
             row.steps,
             row.fluid_step_s,
             row.coupled_step_s,
             row.cell_steps_per_s
         );
+    }
+    for (k, v) in &r.threads_speedup {
+        println!("native fluid step, first thread count / {k} = {v:.2}");
+    }
+    if r.openfoam_over_native.is_nan() {
+        return;
     }
     println!(
         "openfoam / native fluid step = {:.2}",

@@ -55,10 +55,16 @@
 //! is removed and reported ([`FluidStepReport::closed_domain_defect`]).
 
 //!
+//! Threads: the solver runs its costly stages (assembly, momentum predictor, the pressure
+//! solve's product, smoother, transfers and vector updates, the correction and the checks)
+//! on the run's threads (`FluidSpec::threads`, the plan's `threads`) in its own pool, with
+//! results that are the same to the last bit for any thread count (`par`).
+//!
 //! Rooms: [`setup`] (from the spec to the fields), [`step`] (one PISO step), [`limits`]
 //! (time-step limits, Courant number, the checks of the exchange), `faces`, `momentum`,
 //! `pressure` and `solids_gradient` (the staggered faces, the momentum systems, the pressure
-//! solver, the gradient the solids of a cell feel).
+//! solver, the gradient the solids of a cell feel), `par` (the threads and the deterministic
+//! pieces, sums and slab-ordered sweeps).
 
 mod checkpoint;
 mod faces;

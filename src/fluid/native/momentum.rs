@@ -1,7 +1,8 @@
 //! Momentum equation of one velocity component on its faces: assembly of
 //! a_P u_P = sum_nb a_nb u_nb + b - c_p dp/dx (time derivative, upwind convection, viscous
 //! Laplacian, implicit drag, gravity, sources), the PISO operator H(u) = b + sum a_nb u_nb,
-//! and the Gauss-Seidel momentum predictor.
+//! and the Gauss-Seidel momentum predictor (slab-ordered on the larger grids so that it runs
+//! on the fluid's threads, `par`; the assembly on pieces of faces).
 //!
 //! Per unit volume of a face's control volume (the half cells on either side):
 //!   rho eps (u - u^n)/dt + rho [div(eps u u) - u div(eps u)] = -c_p dp/dx + div(c_v mu grad u)

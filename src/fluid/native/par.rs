@@ -95,6 +95,24 @@ impl Par {
         }
     }
 
+    /// `f(i, item)` for every item of `items`, in order of the results: the three velocity
+    /// components at once (each with its own pieces inside).
+    pub fn map_mut<T: Send, R: Send>(
+        self,
+        items: &mut [T],
+        f: impl Fn(usize, &mut T) -> R + Sync + Send,
+    ) -> Vec<R> {
+        if self.0 && items.len() > 1 {
+            items
+                .par_iter_mut()
+                .enumerate()
+                .map(|(i, t)| f(i, t))
+                .collect()
+        } else {
+            items.iter_mut().enumerate().map(|(i, t)| f(i, t)).collect()
+        }
+    }
+
     /// The sum of `f(piece)` over the pieces of [`PIECE`] elements of `0..len`, added in
     /// piece order (one piece: exactly `f(0..len)`).
     pub fn sum(self, len: usize, f: impl Fn(Range<usize>) -> f64 + Sync + Send) -> f64 {
@@ -161,20 +179,26 @@ pub(crate) fn slab_ordered(unknowns: usize, planes: usize) -> bool {
 
 /// A slice written by several threads at once, each at elements no other thread reads or
 /// writes meanwhile (the slabs of one phase, disjoint pieces).
-#[derive(Clone, Copy)]
-pub(crate) struct SharedMut<'a> {
-    ptr: *mut f64,
+pub(crate) struct SharedMut<'a, T = f64> {
+    ptr: *mut T,
     len: usize,
-    _slice: PhantomData<&'a mut [f64]>,
+    _slice: PhantomData<&'a mut [T]>,
 }
+
+impl<T> Clone for SharedMut<'_, T> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+impl<T> Copy for SharedMut<'_, T> {}
 
 // SAFETY: the users uphold the rule above (no element is written by one thread while
 // another thread accesses it), so sharing the pointer is as sound as disjoint borrows.
-unsafe impl Send for SharedMut<'_> {}
-unsafe impl Sync for SharedMut<'_> {}
+unsafe impl<T: Send> Send for SharedMut<'_, T> {}
+unsafe impl<T: Send> Sync for SharedMut<'_, T> {}
 
-impl<'a> SharedMut<'a> {
-    pub fn new(v: &'a mut [f64]) -> SharedMut<'a> {
+impl<'a, T: Copy> SharedMut<'a, T> {
+    pub fn new(v: &'a mut [T]) -> SharedMut<'a, T> {
         SharedMut {
             ptr: v.as_mut_ptr(),
             len: v.len(),
@@ -185,7 +209,7 @@ impl<'a> SharedMut<'a> {
     /// # Safety
     /// No other thread writes element `i` meanwhile.
     #[inline(always)]
-    pub unsafe fn get(&self, i: usize) -> f64 {
+    pub unsafe fn get(&self, i: usize) -> T {
         debug_assert!(i < self.len);
         *self.ptr.add(i)
     }
@@ -193,7 +217,7 @@ impl<'a> SharedMut<'a> {
     /// # Safety
     /// No other thread reads or writes element `i` meanwhile.
     #[inline(always)]
-    pub unsafe fn set(&self, i: usize, v: f64) {
+    pub unsafe fn set(&self, i: usize, v: T) {
         debug_assert!(i < self.len);
         *self.ptr.add(i) = v;
     }

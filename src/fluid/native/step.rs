@@ -33,51 +33,65 @@ impl NativeFluid {
         !(self.grid.periodic[d] && self.grid.cells[d] == 1)
     }
 
-    /// Builds the pressure matrix from the momentum diagonals of this step.
-    pub(super) fn build_pressure_matrix(&mut self) {
+    /// Builds the pressure matrix from the momentum diagonals of this step, on pieces of
+    /// planes.
+    pub(super) fn build_pressure_matrix(&mut self, par: Par) {
         let g = &self.grid;
         let inv_dx2 = g.spacing.map(|h| 1.0 / (h * h));
         let m = &mut self.matrix;
-        m.diag.iter_mut().for_each(|x| *x = 0.0);
-        for l in m.low.iter_mut() {
-            l.iter_mut().for_each(|x| *x = 0.0);
-        }
+        let diag = SharedMut::new(&mut m.diag);
+        let [l0, l1, l2] = &mut m.low;
+        let low = [SharedMut::new(l0), SharedMut::new(l1), SharedMut::new(l2)];
+        let identity = SharedMut::new(&mut self.identity);
         let active = [0, 1, 2].map(|d| !(g.periodic[d] && g.cells[d] == 1));
-        for k in 0..g.cells[2] {
-            for j in 0..g.cells[1] {
-                for i in 0..g.cells[0] {
-                    let c = g.index(i, j, k);
-                    if self.solid[c] {
-                        m.diag[c] = 1.0;
-                        self.identity[c] = true;
-                        continue;
-                    }
-                    let mut diag = 0.0;
-                    for d in 0..3 {
-                        if !active[d] {
-                            continue;
-                        }
-                        let fs = &self.faces[d];
-                        for side in 0..2 {
-                            let f = fs.of_cell([i, j, k], side);
-                            let w = self.eps_face[d][f] * self.systems[d].dp[f] * inv_dx2[d];
-                            match fs.kind[f] {
-                                FaceKind::Interior => {
-                                    diag += w;
-                                    if side == 0 {
-                                        m.low[d][c] = w;
+        let (faces, solid, eps_face, systems) =
+            (&self.faces, &self.solid, &self.eps_face, &self.systems);
+        let (pieces, per) = par::plane_pieces(g.cells[2], g.cells[0] * g.cells[1]);
+        par.for_each(pieces, |p| {
+            for k in p * per..((p + 1) * per).min(g.cells[2]) {
+                for j in 0..g.cells[1] {
+                    for i in 0..g.cells[0] {
+                        let c = g.index(i, j, k);
+                        // SAFETY: each piece writes the cells of its own planes only.
+                        unsafe {
+                            for l in &low {
+                                l.set(c, 0.0);
+                            }
+                            if solid[c] {
+                                diag.set(c, 1.0);
+                                identity.set(c, true);
+                                continue;
+                            }
+                            let mut sum = 0.0;
+                            for d in 0..3 {
+                                if !active[d] {
+                                    continue;
+                                }
+                                let fs = &faces[d];
+                                for side in 0..2 {
+                                    let f = fs.of_cell([i, j, k], side);
+                                    let w = eps_face[d][f] * systems[d].dp[f] * inv_dx2[d];
+                                    match fs.kind[f] {
+                                        FaceKind::Interior => {
+                                            sum += w;
+                                            if side == 0 {
+                                                low[d].set(c, w);
+                                            }
+                                        }
+                                        FaceKind::OutletLow | FaceKind::OutletHigh => {
+                                            sum += 2.0 * w
+                                        }
+                                        FaceKind::Fixed => {}
                                     }
                                 }
-                                FaceKind::OutletLow | FaceKind::OutletHigh => diag += 2.0 * w,
-                                FaceKind::Fixed => {}
                             }
+                            identity.set(c, sum == 0.0);
+                            diag.set(c, if sum == 0.0 { 1.0 } else { sum });
                         }
                     }
-                    self.identity[c] = diag == 0.0;
-                    m.diag[c] = if diag == 0.0 { 1.0 } else { diag };
                 }
             }
-        }
+        });
         self.pcg.invalidate();
     }
 
@@ -301,15 +315,10 @@ impl NativeFluid {
             inlet,
             mass_flux: &self.mass_flux,
         };
-        for d in 0..3 {
-            momentum::assemble(
-                par,
-                &self.faces[d],
-                &self.u[d],
-                &inputs,
-                &mut self.systems[d],
-            );
-        }
+        let (faces, u) = (&self.faces, &self.u);
+        par.map_mut(&mut self.systems, |d, sys| {
+            momentum::assemble(par, &faces[d], &u[d], &inputs, sys);
+        });
         let t1 = Instant::now();
         self.seconds[0] += (t1 - clock).as_secs_f64();
 
@@ -326,30 +335,37 @@ impl NativeFluid {
                 .flatten()
                 .fold(inlet_speed, |m, v| m.max(v.abs()));
             let tolerance = self.momentum_tolerance * scale;
-            for d in 0..3 {
-                let mut grad = std::mem::take(&mut self.face_grad[d]);
-                par.for_pieces(&mut grad, |faces, grad| {
+            let mut grads = std::mem::take(&mut self.face_grad);
+            let mut u = std::mem::take(&mut self.u);
+            let this = &*self;
+            let mut pairs: Vec<_> = u.iter_mut().zip(grads.iter_mut()).collect();
+            // The three components at once, each with its own pieces.
+            let sweeps = par.map_mut(&mut pairs, |d, (u, grad)| {
+                par.for_pieces(grad, |faces, grad| {
                     for (g, f) in grad.iter_mut().zip(faces) {
-                        *g = self.face_gradient(d, f);
+                        *g = this.face_gradient(d, f);
                     }
                 });
-                self.face_grad[d] = grad;
-                momentum_sweeps += momentum::predictor_sweeps(
+                momentum::predictor_sweeps(
                     par,
-                    &self.faces[d],
-                    &self.systems[d],
-                    &self.face_grad[d],
-                    self.momentum_max_sweeps,
+                    &this.faces[d],
+                    &this.systems[d],
+                    &grad[..],
+                    this.momentum_max_sweeps,
                     tolerance,
-                    &mut self.u[d],
-                );
-            }
+                    u,
+                )
+            });
+            momentum_sweeps = sweeps.iter().sum();
+            drop(pairs);
+            self.face_grad = grads;
+            self.u = u;
         }
         let t2 = Instant::now();
         self.seconds[1] += (t2 - t1).as_secs_f64();
 
         // PISO correctors.
-        self.build_pressure_matrix();
+        self.build_pressure_matrix(par);
         let tolerance = self.pressure_tolerance / dt;
         let mut iterations = 0;
         let mut residual = 0.0;
@@ -363,15 +379,10 @@ impl NativeFluid {
                 self.pressure_relative_tolerance
             };
             let tc = Instant::now();
-            for d in 0..3 {
-                momentum::h_over_ap(
-                    par,
-                    &self.faces[d],
-                    &self.systems[d],
-                    &self.u[d],
-                    &mut self.u_hat[d],
-                );
-            }
+            let (faces, systems, u) = (&self.faces, &self.systems, &self.u);
+            par.map_mut(&mut self.u_hat, |d, u_hat| {
+                momentum::h_over_ap(par, &faces[d], &systems[d], &u[d], u_hat);
+            });
             defect = self.build_pressure_rhs(par, ex, dt);
             let mean_before = (!self.has_outlet).then(|| self.mean_fluid_pressure());
             let out = self.pcg.solve(
@@ -401,18 +412,19 @@ impl NativeFluid {
                     time: t_new,
                 });
             }
-            for d in 0..3 {
-                let mut u = std::mem::take(&mut self.u[d]);
-                let (fs, u_hat, dp) = (&self.faces[d], &self.u_hat[d], &self.systems[d].dp);
-                par.for_pieces(&mut u, |faces, u| {
+            let mut u = std::mem::take(&mut self.u);
+            let this = &*self;
+            par.map_mut(&mut u, |d, u| {
+                let (fs, u_hat, dp) = (&this.faces[d], &this.u_hat[d], &this.systems[d].dp);
+                par.for_pieces(u, |faces, u| {
                     for (u, f) in u.iter_mut().zip(faces) {
                         if fs.kind[f] != FaceKind::Fixed {
-                            *u = u_hat[f] - dp[f] * self.face_gradient(d, f);
+                            *u = u_hat[f] - dp[f] * this.face_gradient(d, f);
                         }
                     }
                 });
-                self.u[d] = u;
-            }
+            });
+            self.u = u;
             t_pressure += tc.elapsed().as_secs_f64();
         }
         self.seconds[2] += t_pressure;

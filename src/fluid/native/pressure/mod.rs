@@ -17,6 +17,11 @@
 //! domain's matrix is singular (the constants), its right-hand side made consistent and the
 //! mean of the solution restored by the caller (`step.rs`), as with either preconditioner CG
 //! only adds to the solution what the preconditioner returns.
+//!
+//! Threads (`par`): the matrix product and the vector updates run on pieces of planes or
+//! cells, the dot products over fixed pieces added in order (the same bits on any thread
+//! count), the multigrid cycle as its module says; MIC's triangular sweeps are sequential
+//! by nature and stay so.
 
 mod matrix;
 mod mic;

@@ -35,6 +35,15 @@
 //! levels keep the fine one's structure ([`PressureMatrix`]), so one smoother serves every
 //! level.
 //!
+//! Threads (`par`): the smoother sweeps a level of at least [`par::SLABS_FROM`] cells and 16
+//! planes in slabs of [`par::SLAB`] planes (k), even slabs first, then odd ones (each slab in
+//! index order; backward: the reverse), so that the slabs of one colour run at once; smaller
+//! levels keep the lexicographic sweep. The ordering depends on the grid only, so the cycle
+//! is the same for any thread count; it is still a forward sweep whose backward one is its
+//! adjoint, so the cycle stays symmetric (test). The restriction runs on pieces of coarse
+//! planes (each coarse cell summed over its members in index order, as one pass would),
+//! the prolongation on pieces of fine planes.
+//!
 //! Cells without any coupling (solid cells, identity rows) are solved exactly by the
 //! smoother and left out of the aggregates. The singular matrix of a closed domain (the
 //! constants) needs nothing: the coarse operators stay singular on their constants, and the
