@@ -308,7 +308,7 @@ pub(crate) fn predictor_sweeps(
     let phases = if slabs {
         par::slab_phases(planes, fs.periodic[2])
     } else {
-        [vec![0..planes], Vec::new(), Vec::new()]
+        [std::iter::once(0..planes).collect(), Vec::new(), Vec::new()]
     };
     let plane = fs.dims[0] * fs.dims[1];
     let x = SharedMut::new(u);
