@@ -401,3 +401,54 @@ fn multigrid_copes_with_a_closed_pocket_inside_one_aggregate() {
         );
     }
 }
+
+#[test]
+fn the_slab_ordered_cycle_is_symmetric_and_the_same_on_any_thread_count() {
+    // 36 planes: 9 slabs on a periodic axis, so the last slab is a phase of its own; two
+    // slab-ordered levels (10,368 and 1,296 cells), a solid wall inside.
+    let cells = [16, 18, 36];
+    assert!(crate::fluid::native::par::slab_ordered(16 * 18 * 36, 36));
+    let m = bed_matrix(cells, [false, true, true], false, 7, |[i, _, k]| {
+        i == 5 && (3..30).contains(&k)
+    });
+    let n = m.len();
+    let mut st = 11;
+    let u: Vec<f64> = (0..n).map(|_| lcg(&mut st) - 0.5).collect();
+    let v: Vec<f64> = (0..n).map(|_| lcg(&mut st) - 0.5).collect();
+    let mut mg = multigrid::Multigrid::default();
+    mg.setup(&m);
+    let (mut mu, mut mv) = (vec![0.0; n], vec![0.0; n]);
+    mg.apply(&m, &u, &mut mu);
+    mg.apply(&m, &v, &mut mv);
+    let (a, b) = (dot(&mu, &v), dot(&u, &mv));
+    assert!((a - b).abs() < 1e-10 * a.abs().max(b.abs()), "{a} != {b}");
+    assert!(dot(&mu, &u) > 0.0 && dot(&mv, &v) > 0.0);
+    for t in [2, 3] {
+        let threads = crate::fluid::native::par::Threads::new(t).unwrap();
+        mg.par = threads.par();
+        let mut mu_t = vec![0.0; n];
+        threads.install(|| mg.apply(&m, &u, &mut mu_t));
+        assert!(mu
+            .iter()
+            .zip(&mu_t)
+            .all(|(x, y)| x.to_bits() == y.to_bits()));
+    }
+    // And the solve it preconditions: exact, and the same bits on 1 and 2 threads.
+    let exact = smooth_field(cells);
+    let its = check_with(&m, &exact, false, Preconditioner::Multigrid, &|_| false);
+    let mut rhs = vec![0.0; n];
+    m.apply(&exact, &mut rhs);
+    let solve = |t: usize| {
+        let threads = crate::fluid::native::par::Threads::new(t).unwrap();
+        let mut s = PcgSolver::with(n, Preconditioner::Multigrid);
+        s.set_par(threads.par());
+        let mut x = vec![0.0; n];
+        let out = threads.install(|| s.solve(&m, &rhs, &mut x, 1e-12, 0.0, 500));
+        (out.iterations, x)
+    };
+    let (i1, x1) = solve(1);
+    let (i2, x2) = solve(2);
+    assert_eq!(i1, i2);
+    assert!(i1 <= its + 1, "{i1} iterations, {its} in check_with");
+    assert!(x1.iter().zip(&x2).all(|(x, y)| x.to_bits() == y.to_bits()));
+}
