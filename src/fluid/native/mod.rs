@@ -55,15 +55,22 @@
 //! is removed and reported ([`FluidStepReport::closed_domain_defect`]).
 
 //!
+//! Threads: the solver runs its costly stages (assembly, momentum predictor, the pressure
+//! solve's product, smoother, transfers and vector updates, the correction and the checks)
+//! on the run's threads (`FluidSpec::threads`, the plan's `threads`) in its own pool, with
+//! results that are the same to the last bit for any thread count (`par`).
+//!
 //! Rooms: [`setup`] (from the spec to the fields), [`step`] (one PISO step), [`limits`]
 //! (time-step limits, Courant number, the checks of the exchange), `faces`, `momentum`,
 //! `pressure` and `solids_gradient` (the staggered faces, the momentum systems, the pressure
-//! solver, the gradient the solids of a cell feel).
+//! solver, the gradient the solids of a cell feel), `par` (the threads and the deterministic
+//! pieces, sums and slab-ordered sweeps).
 
 mod checkpoint;
 mod faces;
 pub mod limits;
 mod momentum;
+mod par;
 mod pressure;
 mod setup;
 mod solids_gradient;
@@ -129,6 +136,8 @@ pub struct NativeFluid {
     identity: Vec<bool>,
     matrix: PressureMatrix,
     pcg: PcgSolver,
+    /// The solver's threads (its own pool when more than one).
+    threads: par::Threads,
     velocity: Vec<Vec3>,
     pressure_gradient: Vec<Vec3>,
     /// The pressure gradient the solids feel (`solids_gradient`), Pa/m; empty where it is
@@ -166,7 +175,8 @@ impl FluidSide for NativeFluid {
         dt: f64,
         exchange: &FluidExchange,
     ) -> Result<FluidStepReport, FluidError> {
-        self.step(dt, exchange)
+        let threads = self.threads.clone();
+        threads.install(|| self.step(dt, exchange))
     }
     fn velocity(&self) -> &[Vec3] {
         &self.velocity
@@ -207,3 +217,5 @@ impl FluidSide for NativeFluid {
 
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod threads_tests;
