@@ -72,6 +72,12 @@ fn piece(rows: usize, pool: &rayon::ThreadPool) -> usize {
 /// The fewest rows worth a parallel piece.
 const MIN_PIECE: usize = 2048;
 
+/// The fewest rows for which the element-wise passes go to the threads at all: each pass
+/// costs a few nanoseconds a row, and waking the pool costs about what 10^4 rows do; at
+/// 9,240 rows (cases/fluidized_bed.toml) two threads made the kicks and the rotation kicks
+/// slower than one (integrate 16.3 -> 18.2 s, rotation 5.5 -> 13.6 s), at 2e5 faster.
+const MIN_PARALLEL_ROWS: usize = 65_536;
+
 /// The first half kick and the drift in one pass: v += h (F/m + g), then x += dt v (the
 /// same operations as [`kick`] followed by the drift, so the same bits), on `pool`'s
 /// threads when given (element-wise: the same bits for any thread count).
@@ -95,7 +101,7 @@ pub fn kick_drift(
         }
     };
     match pool {
-        Some(p) if velocity.len() > MIN_PIECE => p.install(|| {
+        Some(p) if velocity.len() >= MIN_PARALLEL_ROWS => p.install(|| {
             let c = piece(velocity.len(), p);
             velocity
                 .par_chunks_mut(c)
@@ -143,7 +149,7 @@ pub fn kick_checked(
         bad
     };
     match pool {
-        Some(p) if velocity.len() > MIN_PIECE => p.install(|| {
+        Some(p) if velocity.len() >= MIN_PARALLEL_ROWS => p.install(|| {
             let c = piece(velocity.len(), p);
             velocity
                 .par_chunks_mut(c)
@@ -166,7 +172,7 @@ pub fn rotation_kick_on(
     pool: Option<&rayon::ThreadPool>,
 ) {
     match pool {
-        Some(p) if w.len() > MIN_PIECE => p.install(|| {
+        Some(p) if w.len() >= MIN_PARALLEL_ROWS => p.install(|| {
             let c = piece(w.len(), p);
             w.par_chunks_mut(c)
                 .zip(torque.par_chunks(c))
@@ -174,5 +180,43 @@ pub fn rotation_kick_on(
                 .for_each(|((w, t), ii)| rotation_kick(w, t, ii, h))
         }),
         _ => rotation_kick(w, torque, inv_inertia, h),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_threaded_passes_give_the_bits_of_one_thread() {
+        let n = MIN_PARALLEL_ROWS + 4321;
+        let row = |i: usize, s: f64| -> Vec3 {
+            std::array::from_fn(|k| ((i * 7 + k * 13) % 101) as f64 * s - 0.3)
+        };
+        let force: Vec<Vec3> = (0..n).map(|i| row(i, 1e-3)).collect();
+        let inv_mass: Vec<f64> = (0..n).map(|i| 1.0 + (i % 17) as f64).collect();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        let (mut v1, mut x1) = (vec![[0.1, -0.2, 0.3]; n], vec![[0.0; 3]; n]);
+        let (mut v2, mut x2) = (v1.clone(), x1.clone());
+        let g = [0.0, 0.0, -9.81];
+        kick_drift(&mut v1, &mut x1, &force, &inv_mass, 1e-5, g, 2e-5, None);
+        kick_drift(
+            &mut v2,
+            &mut x2,
+            &force,
+            &inv_mass,
+            1e-5,
+            g,
+            2e-5,
+            Some(&pool),
+        );
+        assert!(v1 == v2 && x1 == x2);
+        let (mut w1, mut w2) = (v1.clone(), v1);
+        rotation_kick_on(&mut w1, &force, &inv_mass, 1e-5, None);
+        rotation_kick_on(&mut w2, &force, &inv_mass, 1e-5, Some(&pool));
+        assert!(w1 == w2);
     }
 }
