@@ -103,6 +103,20 @@ pub fn open_fractions(grid: &Grid, regions: &[SolidRegion], solid: &[bool]) -> V
 mod tests {
     use super::*;
 
+    /// A round pipe of radius `r` along z through the origin, and the cells of `grid` whose
+    /// centres lie outside it.
+    fn round_pipe(grid: &Grid, r: f64) -> ([SolidRegion; 1], Vec<bool>) {
+        let pipe = [SolidRegion::OutsideCylinder {
+            point: [0.0; 3],
+            axis: [0.0, 0.0, 1.0],
+            radius: r,
+        }];
+        let solid = (0..grid.len())
+            .map(|c| region_contains(&pipe[0], grid.centre(grid.ijk(c))))
+            .collect();
+        (pipe, solid)
+    }
+
     #[test]
     fn flat_cells_are_sampled_no_closer_than_cubic_ones() {
         assert_eq!(samples_per_axis([1e-3, 2e-3, 1.6e-2]), [16, 16, 16]);
@@ -111,14 +125,7 @@ mod tests {
         // A thin slab of a round pipe: the cut, along the slab, is placed as on a cube.
         let r = 0.0127;
         let grid = Grid::new([-r, -r, 0.0], [r, r, 1e-6], [5, 5, 1], [false; 3]);
-        let pipe = [SolidRegion::OutsideCylinder {
-            point: [0.0; 3],
-            axis: [0.0, 0.0, 1.0],
-            radius: r,
-        }];
-        let solid: Vec<bool> = (0..grid.len())
-            .map(|c| region_contains(&pipe[0], grid.centre(grid.ijk(c))))
-            .collect();
+        let (pipe, solid) = round_pipe(&grid, r);
         let cube = Grid::new([-r, -r, 0.0], [r, r, 2.0 * r / 5.0], [5, 5, 1], [false; 3]);
         assert_eq!(
             open_fractions(&grid, &pipe, &solid),
@@ -137,14 +144,7 @@ mod tests {
         // that, 0.5 % of the pipe's area (the fine lattice's own error is 50 times less).
         let r = 0.0127;
         let grid = Grid::new([-r, -r, 0.0], [r, r, 0.01], [5, 5, 2], [false; 3]);
-        let pipe = [SolidRegion::OutsideCylinder {
-            point: [0.0; 3],
-            axis: [0.0, 0.0, 1.0],
-            radius: r,
-        }];
-        let solid: Vec<bool> = (0..grid.len())
-            .map(|c| region_contains(&pipe[0], grid.centre(grid.ijk(c))))
-            .collect();
+        let (pipe, solid) = round_pipe(&grid, r);
         assert_eq!(solid.iter().filter(|s| **s).count(), 8);
         let open = open_fractions(&grid, &pipe, &solid);
         let a = grid.spacing[0] * grid.spacing[1];

@@ -330,24 +330,35 @@ fn multigrid_iterations_stay_about_flat_with_the_grid() {
     );
 }
 
+/// One V-cycle of the multigrid set up on `m` applied to two random vectors (seed `seed`):
+/// <M u, v> = <u, M v> and both positive, as a CG preconditioner must be. Returns the set-up
+/// cycle, the first vector and its image.
+fn assert_cycle_symmetric_and_positive(
+    m: &PressureMatrix,
+    seed: u64,
+) -> (multigrid::Multigrid, Vec<f64>, Vec<f64>) {
+    let n = m.len();
+    let mut st = seed;
+    let u: Vec<f64> = (0..n).map(|_| lcg(&mut st) - 0.5).collect();
+    let v: Vec<f64> = (0..n).map(|_| lcg(&mut st) - 0.5).collect();
+    let mut mg = multigrid::Multigrid::default();
+    mg.setup(m);
+    let (mut mu, mut mv) = (vec![0.0; n], vec![0.0; n]);
+    mg.apply(m, &u, &mut mu);
+    mg.apply(m, &v, &mut mv);
+    let (a, b) = (dot(&mu, &v), dot(&u, &mv));
+    assert!((a - b).abs() < 1e-10 * a.abs().max(b.abs()), "{a} != {b}");
+    assert!(dot(&mu, &u) > 0.0 && dot(&mv, &v) > 0.0);
+    (mg, u, mu)
+}
+
 #[test]
 fn the_multigrid_cycle_is_symmetric_and_positive() {
     let cells = [11, 6, 20];
     let m = bed_matrix(cells, [false, true, false], false, 5, |[i, _, k]| {
         i == 3 && k > 4
     });
-    let n = m.len();
-    let mut st = 9;
-    let u: Vec<f64> = (0..n).map(|_| lcg(&mut st) - 0.5).collect();
-    let v: Vec<f64> = (0..n).map(|_| lcg(&mut st) - 0.5).collect();
-    let mut mg = multigrid::Multigrid::default();
-    mg.setup(&m);
-    let (mut mu, mut mv) = (vec![0.0; n], vec![0.0; n]);
-    mg.apply(&m, &u, &mut mu);
-    mg.apply(&m, &v, &mut mv);
-    let (a, b) = (dot(&mu, &v), dot(&u, &mv));
-    assert!((a - b).abs() < 1e-10 * a.abs().max(b.abs()), "{a} != {b}");
-    assert!(dot(&mu, &u) > 0.0 && dot(&mv, &v) > 0.0);
+    assert_cycle_symmetric_and_positive(&m, 9);
 }
 
 #[test]
@@ -412,17 +423,8 @@ fn the_slab_ordered_cycle_is_symmetric_and_the_same_on_any_thread_count() {
         i == 5 && (3..30).contains(&k)
     });
     let n = m.len();
-    let mut st = 11;
-    let u: Vec<f64> = (0..n).map(|_| lcg(&mut st) - 0.5).collect();
-    let v: Vec<f64> = (0..n).map(|_| lcg(&mut st) - 0.5).collect();
-    let mut mg = multigrid::Multigrid::default();
-    mg.setup(&m);
-    let (mut mu, mut mv) = (vec![0.0; n], vec![0.0; n]);
-    mg.apply(&m, &u, &mut mu);
-    mg.apply(&m, &v, &mut mv);
-    let (a, b) = (dot(&mu, &v), dot(&u, &mv));
-    assert!((a - b).abs() < 1e-10 * a.abs().max(b.abs()), "{a} != {b}");
-    assert!(dot(&mu, &u) > 0.0 && dot(&mv, &v) > 0.0);
+    let (mg, u, mu) = assert_cycle_symmetric_and_positive(&m, 11);
+    let mut mg = mg;
     for t in [2, 3] {
         let threads = crate::fluid::native::par::Threads::new(t).unwrap();
         mg.par = threads.par();
