@@ -97,6 +97,19 @@ pub fn fluid_section(c: &Checker, scene: &Scene) -> Check {
             }
             if let Some(BoundarySpec::VelocityInlet { velocity, function }) = spec {
                 c.finite_vector(&format!("{key}.velocity"), *velocity)?;
+                // The face's inward direction: +axis on a min face, -axis on a max face.
+                let inward = if side == 0 { velocity[a] } else { -velocity[a] };
+                if inward < 0.0 {
+                    return Err(c.fail(
+                        &format!("{key}.velocity"),
+                        format!("[{}, {}, {}]", number(velocity[0]), number(velocity[1]), number(velocity[2])),
+                        format!(
+                            "an inlet's velocity points into the domain: on {name} its {} component must be {} 0 (a flow out through this face is a pressure_outlet)",
+                            ["x", "y", "z"][a],
+                            if side == 0 { ">=" } else { "<=" }
+                        ),
+                    ));
+                }
                 if let Some(func) = function {
                     let fk = format!("{key}.function");
                     match func {
