@@ -333,7 +333,7 @@ fn a_deck_liggghts_refuses_comes_back_with_its_message() {
 
 /// These need no LIGGGHTS: the choices are refused before it is opened.
 #[test]
-fn unknown_particle_side_and_restart_with_liggghts_are_bad_usage() {
+fn unknown_particle_side_and_restart_with_liggghts_files_are_bad_usage() {
     let fluidize = |args: &[&str]| {
         let out = Command::new(env!("CARGO_BIN_EXE_fluidize"))
             .args(args)
@@ -357,7 +357,7 @@ fn unknown_particle_side_and_restart_with_liggghts_are_bad_usage() {
         "run",
         restitution,
         "--particles",
-        "liggghts",
+        "liggghts-files",
         "--quiet",
         "--restart",
         "x/checkpoint.bin",
@@ -366,7 +366,7 @@ fn unknown_particle_side_and_restart_with_liggghts_are_bad_usage() {
     ]);
     assert_eq!(code, Some(2), "{err}");
     assert!(
-        err.contains("checkpoints are written by the native particle side only"),
+        err.contains("--particles liggghts-files writes no checkpoint"),
         "{err}"
     );
     let (code, err) = fluidize(&["compare", restitution, "--particles", "native", "--quiet"]);

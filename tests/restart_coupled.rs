@@ -110,9 +110,9 @@ fn stop_after_and_restart_with_external_sides_are_refused_saying_why() {
             "--fluid openfoam",
         ),
         (
-            ParticleBackend::Liggghts,
+            ParticleBackend::LiggghtsFiles,
             FluidBackend::Native,
-            "--particles liggghts",
+            "--particles liggghts-files",
         ),
     ] {
         let o = RunOptions {

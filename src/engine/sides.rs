@@ -2,15 +2,21 @@
 //! in-process or the stock LIGGGHTS binary through files) and the fluid side (the native
 //! solver, OpenFOAM on the box grid, or OpenFOAM on a case's own mesh).
 
+use crate::backends::liggghts::library::Resume;
 use crate::backends::liggghts::{LibraryError, LiggghtsFiles, LiggghtsLibrary};
 use crate::backends::openfoam::mesh_fluid::MeshFluid;
 use crate::backends::openfoam::{OpenFoamFluid, OpenFoamOptions};
 use crate::engine::{FluidBackend, ParticleBackend, RunError, RunOptions};
 use crate::fluid::native::NativeFluid;
 use crate::fluid::{FluidError, FluidSide};
+use crate::output::checkpoint::Checkpoint;
 use crate::particles::native::NativeDem;
 use crate::particles::ParticleSide;
 use crate::plan::Plan;
+use std::path::Path;
+
+/// The checkpoint section of LIGGGHTS in-process.
+const LIGGGHTS_SECTION: &str = crate::backends::liggghts::library::CHECKPOINT_SECTION;
 
 /// The particle side built for a run: the engine drives it through [`ParticleSide`]; only
 /// checkpoints need the native side's own state.
@@ -21,15 +27,42 @@ pub enum Dem {
 }
 
 impl Dem {
-    pub fn build(plan: &Plan, opts: &RunOptions) -> Result<Dem, RunError> {
+    /// The side of `opts.particles`; LIGGGHTS in-process resumed from the restart file of
+    /// `resume` (the checkpoint and its path) when given.
+    pub fn build(
+        plan: &Plan,
+        opts: &RunOptions,
+        resume: Option<(&Checkpoint, &Path)>,
+    ) -> Result<Dem, RunError> {
         let out_dir = opts.out_dir.clone();
+        let liggghts_resume = match (resume, opts.particles) {
+            (Some((cp, path)), ParticleBackend::Liggghts) => Some(
+                Resume::from_checkpoint(cp, path).map_err(|reason| RunError::Restart {
+                    path: path.to_path_buf(),
+                    reason,
+                })?,
+            ),
+            (Some((cp, path)), _) if cp.contains(LIGGGHTS_SECTION) => {
+                return Err(RunError::Restart {
+                    path: path.to_path_buf(),
+                    reason: "the checkpoint was written by --particles liggghts: restart it with --particles liggghts".into(),
+                })
+            }
+            _ => None,
+        };
         match opts.particles {
             ParticleBackend::Native => NativeDem::new(plan)
                 .map(|d| Dem::Native(Box::new(d)))
                 .map_err(|source| RunError::Dem { source, out_dir }),
             ParticleBackend::Liggghts => crate::backends::liggghts::check_coupled_run(plan)
                 .map_err(LibraryError::Deck)
-                .and_then(|()| LiggghtsLibrary::new(plan, &opts.out_dir.join("liggghts")))
+                .and_then(|()| {
+                    let dir = opts.out_dir.join("liggghts");
+                    match &liggghts_resume {
+                        Some(r) => LiggghtsLibrary::resume(plan, &dir, r),
+                        None => LiggghtsLibrary::new(plan, &dir),
+                    }
+                })
                 .map(|d| Dem::Liggghts(Box::new(d)))
                 .map_err(|source| RunError::Liggghts {
                     source: Box::new(source),
@@ -72,15 +105,15 @@ impl Dem {
 }
 
 /// Why a run of `plan` on the sides of `opts` cannot write a checkpoint it restarts from
-/// exactly (None: it can). The native DEM and the native fluid save their complete state;
-/// an external side keeps its state in its own process.
+/// (None: it can). The native DEM and the native fluid save their complete state; LIGGGHTS
+/// in-process writes its own restart file beside the checkpoint; the stock LIGGGHTS binary
+/// and OpenFOAM keep their state in their own processes.
 pub fn not_restartable(plan: &Plan, opts: &RunOptions) -> Option<String> {
     let has_particles = plan.fluid.is_none() || !plan.initial.is_empty();
-    if has_particles && opts.particles != ParticleBackend::Native {
-        return Some(format!(
-            "checkpoints are written by the native particle side only; --particles {} keeps its state in LIGGGHTS (its own restart files are not read back in this version)",
-            opts.particles.name()
-        ));
+    if has_particles && opts.particles == ParticleBackend::LiggghtsFiles {
+        return Some(
+            "--particles liggghts-files writes no checkpoint: the stock binary runs its deck in one `run` and exchanges its particles with 6 digits; --particles liggghts (in-process) restarts from LIGGGHTS's own restart file".into(),
+        );
     }
     let fplan = plan.fluid.as_ref()?;
     if opts.fluid != FluidBackend::Native || fplan.openfoam_case.is_some() {

@@ -85,7 +85,7 @@ pub fn exchange_rows(
         "exchange, in-process: {n} particles, {exchanges} exchanges every {interval} steps ..."
     );
     {
-        let mut lib = LiggghtsLibrary::with_coupling(plan, &dir.join("library"), true)
+        let mut lib = LiggghtsLibrary::with_coupling(plan, &dir.join("library"), true, None)
             .map_err(bench_error)?;
         for _ in 0..exchanges {
             lib.set_fluid_load(zero.clone());

@@ -19,9 +19,20 @@
 //!   LIGGGHTS refuses comes back as an error with its own message; an error during the run
 //!   itself still ends the process, and an exit hook then prints LIGGGHTS's `ERROR` line
 //!   and the log it is in.
+//!
+//! Checkpoints ([`LiggghtsLibrary::save`], [`Resume`]): LIGGGHTS's own `write_restart` file
+//! beside fluidize's checkpoint, which carries its name, size and hash. LIGGGHTS redoes its
+//! setup (neighbour lists, forces) on the first run after `read_restart`, and a setup is not
+//! neutral in LIGGGHTS: measured on the 3,000-bead pour at step 3,000 with the stock binary,
+//! one `run 0` changes the next step's velocities of the 134 beads in contact by up to
+//! 1.3e-3 m/s (a continuous run carries its forces over, `pre no`). So the run that writes a
+//! checkpoint does the same setup (`run 0`) right after `write_restart`, and a restart
+//! continues that run bit for bit (tests/restart_liggghts.rs); a run that writes
+//! checkpoints differs from one that writes none by those setups.
 
 use super::{run_liggghts, DeckFiles, LiggghtsError};
 use crate::backends::liggghts::diagnostics::contact_diagnostics;
+use crate::output::checkpoint::Checkpoint;
 use crate::particles::{
     ContactDiagnostics, DemError, FluidLoad, ParticleId, ParticleSide, ParticleState,
 };
@@ -43,6 +54,69 @@ pub const LIBRARY_LOG: &str = "log.liggghts";
 pub const LIBRARY_SCREEN: &str = "screen.liggghts";
 /// Up to this many particles `active_contacts` counts particle pairs too (O(n^2) test).
 pub const PAIR_COUNT_LIMIT: usize = 512;
+/// LIGGGHTS's restart file, beside fluidize's checkpoint.bin.
+pub const RESTART_FILE: &str = "liggghts.restart";
+/// The checkpoint section that names the restart file and the side's counters.
+pub const CHECKPOINT_SECTION: &str = "liggghts.restart";
+
+/// Where a resumed in-process run starts: LIGGGHTS's restart file and what fluidize counted.
+#[derive(Debug, Clone)]
+pub struct Resume {
+    /// The restart file (checked against the checkpoint's size and hash).
+    pub file: PathBuf,
+    /// DEM steps done.
+    pub step: u64,
+    /// Atoms in the file.
+    pub atoms: usize,
+}
+
+/// FNV-1a 64 of a file's bytes, as hex.
+fn file_hash(bytes: &[u8]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        h ^= u64::from(*b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+impl Resume {
+    /// The restart named by the checkpoint `cp` read from `checkpoint` (its file in the same
+    /// directory), refused unless the file is the one the checkpoint was written with.
+    pub fn from_checkpoint(cp: &Checkpoint, checkpoint: &Path) -> Result<Resume, String> {
+        let v = cp.get_json(CHECKPOINT_SECTION).map_err(|_| {
+            format!("the checkpoint was not written by --particles liggghts (it has no section {CHECKPOINT_SECTION}); restart it with the particle side that wrote it")
+        })?;
+        let name = v["file"].as_str().unwrap_or(RESTART_FILE);
+        let dir = checkpoint.parent().unwrap_or(Path::new("."));
+        let file = dir.join(name);
+        let bytes = std::fs::read(&file).map_err(|e| {
+            format!(
+                "LIGGGHTS's restart file {} (written with the checkpoint): {e}",
+                file.display()
+            )
+        })?;
+        let (want_bytes, want_hash) = (v["bytes"].as_u64(), v["fnv1a"].as_str());
+        if want_bytes != Some(bytes.len() as u64) || want_hash != Some(file_hash(&bytes).as_str()) {
+            return Err(format!(
+                "LIGGGHTS's restart file {} is not the one written with this checkpoint ({} bytes, the checkpoint says {}): put back the pair written together",
+                file.display(),
+                bytes.len(),
+                want_bytes.map_or("nothing".into(), |b| b.to_string())
+            ));
+        }
+        let (Some(step), Some(atoms)) = (v["step"].as_u64(), v["atoms"].as_u64()) else {
+            return Err(format!(
+                "section {CHECKPOINT_SECTION}: no step or atom count"
+            ));
+        };
+        Ok(Resume {
+            file,
+            step,
+            atoms: atoms as usize,
+        })
+    }
+}
 
 /// Errors of opening LIGGGHTS in-process. Exit code 1.
 #[derive(Debug, thiserror::Error)]
@@ -122,6 +196,40 @@ static RUNNING_LOG: Mutex<Option<PathBuf>> = Mutex::new(None);
 
 extern "C" {
     fn atexit(callback: extern "C" fn()) -> c_int;
+    fn dup(fd: c_int) -> c_int;
+    fn dup2(from: c_int, to: c_int) -> c_int;
+    fn close(fd: c_int) -> c_int;
+    fn fflush(stream: *mut c_void) -> c_int;
+}
+
+/// Runs `f` with the process's standard output appended to `file`: LIGGGHTS's
+/// `read_restart` prints its version with `printf`, past its `-screen` file.
+fn stdout_to<T>(file: &Path, f: impl FnOnce() -> T) -> T {
+    use std::io::Write;
+    use std::os::fd::AsRawFd;
+    let Ok(target) = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(file)
+    else {
+        return f();
+    };
+    let _ = std::io::stdout().flush();
+    let saved = unsafe {
+        fflush(std::ptr::null_mut());
+        dup(1)
+    };
+    if saved < 0 {
+        return f();
+    }
+    unsafe { dup2(target.as_raw_fd(), 1) };
+    let out = f();
+    unsafe {
+        fflush(std::ptr::null_mut());
+        dup2(saved, 1);
+        close(saved);
+    }
+    out
 }
 
 /// Runs when LIGGGHTS calls `exit` on an error: passes its own `ERROR` line on.
@@ -213,7 +321,22 @@ impl LiggghtsLibrary {
     /// (when installed), opens LIGGGHTS in-process with its log and screen output in `dir`,
     /// feeds it the deck and runs `run 0` (forces at the initial state).
     pub fn new(plan: &Plan, dir: &Path) -> Result<LiggghtsLibrary, LibraryError> {
-        Self::with_coupling(plan, dir, plan.coupling.is_some() && !plan.frozen)
+        Self::with_coupling(plan, dir, plan.coupling.is_some() && !plan.frozen, None)
+    }
+
+    /// As [`LiggghtsLibrary::new`], the particles read from the restart file of `resume`
+    /// (`read_restart` in place of the deck's `read_data`) and the steps counted on from it.
+    pub fn resume(
+        plan: &Plan,
+        dir: &Path,
+        resume: &Resume,
+    ) -> Result<LiggghtsLibrary, LibraryError> {
+        Self::with_coupling(
+            plan,
+            dir,
+            plan.coupling.is_some() && !plan.frozen,
+            Some(resume),
+        )
     }
 
     /// As [`LiggghtsLibrary::new`], with the coupling fixes whether or not the scene has a
@@ -222,6 +345,7 @@ impl LiggghtsLibrary {
         plan: &Plan,
         dir: &Path,
         coupled: bool,
+        resume: Option<&Resume>,
     ) -> Result<LiggghtsLibrary, LibraryError> {
         let api = api()?;
         let deck = super::export_deck(plan, dir)?;
@@ -231,6 +355,13 @@ impl LiggghtsLibrary {
             source,
         })?;
         let mut commands = setup_commands(&script, coupled, plan.initial.len());
+        if let Some(r) = resume {
+            let file = std::path::absolute(&r.file).unwrap_or_else(|_| r.file.clone());
+            for c in commands.iter_mut().filter(|c| c.starts_with("read_data ")) {
+                *c = format!("read_restart {}", super::deck::script_path(&file));
+            }
+        }
+        let atoms = resume.map_or(plan.initial.len(), |r| r.atoms);
         commands.push("run 0".into());
         preflight(&deck, &commands)?;
 
@@ -267,7 +398,7 @@ impl LiggghtsLibrary {
             dir: deck.dir.clone(),
             log,
             dt: plan.dem.dt,
-            step: 0,
+            step: resume.map_or(0, |r| r.step),
             coupled,
             initial_count: plan.initial.len(),
             local_of_row: Vec::new(),
@@ -282,9 +413,12 @@ impl LiggghtsLibrary {
             exchange_seconds: 0.0,
             exchanges: 0,
         };
-        for c in &commands {
-            me.command(c);
-        }
+        let screen_file = deck.dir.join(LIBRARY_SCREEN);
+        stdout_to(&screen_file, || {
+            for c in &commands {
+                me.command(c);
+            }
+        });
         if let Some(line) = me.log_error() {
             return Err(LibraryError::Setup {
                 message: line,
@@ -292,12 +426,11 @@ impl LiggghtsLibrary {
             });
         }
         let natoms = unsafe { (api.get_natoms)(lmp) } as usize;
-        if natoms != plan.initial.len() {
+        if natoms != atoms {
             return Err(LibraryError::Setup {
                 message: format!(
-                    "read {natoms} atoms from {}, expected {}",
-                    deck.data.display(),
-                    plan.initial.len()
+                    "read {natoms} atoms from {}, expected {atoms}",
+                    resume.map_or(&deck.data, |r| &r.file).display(),
                 ),
                 log: me.log.clone(),
             });
@@ -327,6 +460,47 @@ impl LiggghtsLibrary {
     /// LIGGGHTS's log of this instance.
     pub fn log(&self) -> &Path {
         &self.log
+    }
+
+    /// Writes LIGGGHTS's restart file into `dir` (then a `run 0`, the setup a restart does:
+    /// module doc) and names it, with its size and hash, in `cp`.
+    pub fn save(&mut self, cp: &mut Checkpoint, dir: &Path) -> Result<(), LibraryError> {
+        let file =
+            std::path::absolute(dir.join(RESTART_FILE)).unwrap_or_else(|_| dir.join(RESTART_FILE));
+        let tmp = file.with_file_name(format!("{RESTART_FILE}.{}.tmp", std::process::id()));
+        self.command(&format!("write_restart {}", super::deck::script_path(&tmp)));
+        // The setup a restart does after `read_restart` (module doc). What the side reads
+        // is read anew after it, as a restarted run reads it after its setup: in a coupled
+        // run the setup changes it (measured: without this read the fluidized bed's
+        // restart left the uninterrupted run within 100 steps).
+        self.command("run 0 post no");
+        self.refresh().map_err(|e| LibraryError::Setup {
+            message: e.to_string(),
+            log: self.log.clone(),
+        })?;
+        if let Some(line) = self.log_error() {
+            return Err(LibraryError::Setup {
+                message: line,
+                log: self.log.clone(),
+            });
+        }
+        let io = |e: std::io::Error| LibraryError::Setup {
+            message: format!("LIGGGHTS's restart file {}: {e}", tmp.display()),
+            log: self.log.clone(),
+        };
+        let bytes = std::fs::read(&tmp).map_err(io)?;
+        std::fs::rename(&tmp, &file).map_err(io)?;
+        cp.put_json(
+            CHECKPOINT_SECTION,
+            &serde_json::json!({
+                "file": RESTART_FILE,
+                "bytes": bytes.len(),
+                "fnv1a": file_hash(&bytes),
+                "step": self.step,
+                "atoms": self.state.len(),
+            }),
+        );
+        Ok(())
     }
 
     fn command(&mut self, text: &str) {

@@ -62,6 +62,8 @@ pub(super) fn restore_particles(
                 .map_err(|e| restart_error(r, e.to_string()))?;
             Ok(native.time())
         }
+        // Built from its restart file (sides::Dem::build).
+        Some(Dem::Liggghts(l)) => Ok(l.time()),
         Some(_) => unreachable!("restart is refused for other sides (sides::check)"),
         None => Ok(f64::NAN),
     }
@@ -178,9 +180,18 @@ impl Run<'_> {
         Ok(cp)
     }
 
-    /// Writes [`Run::checkpoint`] to `OUT/checkpoint.bin`.
-    pub(super) fn write_checkpoint(&self) -> Result<(), RunError> {
-        self.checkpoint()?.write(&self.out.join(CHECKPOINT_FILE))?;
+    /// Writes [`Run::checkpoint`] to `OUT/checkpoint.bin`; LIGGGHTS in-process writes its
+    /// restart file beside it.
+    pub(super) fn write_checkpoint(&mut self) -> Result<(), RunError> {
+        let mut cp = self.checkpoint()?;
+        if let Some(Dem::Liggghts(l)) = &mut self.dem {
+            l.save(&mut cp, self.out)
+                .map_err(|source| RunError::Liggghts {
+                    source: Box::new(source),
+                    out_dir: self.out.to_path_buf(),
+                })?;
+        }
+        cp.write(&self.out.join(CHECKPOINT_FILE))?;
         Ok(())
     }
 }

@@ -111,7 +111,8 @@ impl<'a> Run<'a> {
         std::fs::create_dir_all(out).map_err(|e| io(out, e))?;
         let has_particles = plan.fluid.is_none() || !plan.initial.is_empty();
         let mut dem = if has_particles {
-            Some(Dem::build(plan, opts)?)
+            let resume = restart.as_ref().map(|r| (&r.cp, r.path.as_path()));
+            Some(Dem::build(plan, opts, resume)?)
         } else {
             None
         };
@@ -190,7 +191,7 @@ impl<'a> Run<'a> {
             progress.message(&format!("warning: {w}"));
         }
         if let (None, Some(d)) = (&fluid, &dem) {
-            if plan.output.checkpoint_every > 0 && !matches!(d, Dem::Native(_)) {
+            if plan.output.checkpoint_every > 0 && matches!(d, Dem::LiggghtsFiles(_)) {
                 let w = format!(
                     "output.checkpoint_every: --particles {} writes no checkpoints",
                     d.name()

@@ -17,6 +17,7 @@ mod script;
 
 pub use data::data_file;
 pub use script::input_script;
+pub(crate) use script::script_path;
 
 use super::LiggghtsError;
 use crate::particles::InitialParticles;

@@ -114,7 +114,7 @@ fn wall_fix_id(wall: &Wall) -> String {
 }
 
 /// A path for an input-script command, quoted when it holds white space.
-fn script_path(path: &Path) -> String {
+pub(crate) fn script_path(path: &Path) -> String {
     let s = path.display().to_string();
     if s.contains(char::is_whitespace) {
         format!("\"{s}\"")
