@@ -108,6 +108,7 @@ fn channel_profiles_native_and_openfoam_agree_within_one_percent() {
     let opts = OpenFoamOptions {
         run_dir: dir.path().to_path_buf(),
         segment_dir: None,
+        resume: None,
     };
     let mut of = OpenFoamFluid::start(&f.config, f.dt, f.steps, &opts).unwrap();
     let empty = EmptyExchange::new(f.config.grid.len());
@@ -319,6 +320,7 @@ fn killed_solver_is_reported_within_seconds_and_the_segment_removed() {
     let opts = OpenFoamOptions {
         run_dir: dir.path().to_path_buf(),
         segment_dir: Some(seg_dir.clone()),
+        resume: None,
     };
     let mut of = OpenFoamFluid::start(&f.config, f.dt, f.steps, &opts).unwrap();
     let empty = EmptyExchange::new(f.config.grid.len());

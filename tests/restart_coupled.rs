@@ -100,50 +100,39 @@ fn a_fluidized_bed_stopped_and_restarted_equals_the_uninterrupted_run_bit_for_bi
 }
 
 #[test]
-fn stop_after_and_restart_with_external_sides_are_refused_saying_why() {
+fn stop_after_and_restart_with_the_stock_liggghts_binary_are_refused_saying_why() {
     let plan = small_bed();
     let dir = tempfile::tempdir().unwrap();
-    for (particles, fluid, word) in [
-        (
-            ParticleBackend::Native,
-            FluidBackend::OpenFoam,
-            "--fluid openfoam",
-        ),
-        (
-            ParticleBackend::LiggghtsFiles,
-            FluidBackend::Native,
-            "--particles liggghts-files",
-        ),
-    ] {
-        let o = RunOptions {
-            particles,
-            fluid,
-            stop_after_steps: Some(1000),
-            ..common::quiet(dir.path())
-        };
-        let err = engine::run(&plan, &o)
-            .map(|_| ())
-            .expect_err("--stop-after with an external side was accepted")
-            .to_string();
-        assert!(
-            err.contains("--stop-after 1000") && err.contains(word),
-            "{err}"
-        );
-        let o = RunOptions {
-            particles,
-            fluid,
-            restart: Some(dir.path().join(CHECKPOINT_FILE)),
-            ..common::quiet(dir.path())
-        };
-        let err = engine::run(&plan, &o)
-            .map(|_| ())
-            .expect_err("--restart with an external side was accepted")
-            .to_string();
-        assert!(
-            err.contains("cannot restart") && err.contains(word),
-            "{err}"
-        );
-    }
+    let word = "--particles liggghts-files";
+    let side = || RunOptions {
+        particles: ParticleBackend::LiggghtsFiles,
+        fluid: FluidBackend::Native,
+        ..common::quiet(dir.path())
+    };
+    let o = RunOptions {
+        stop_after_steps: Some(1000),
+        ..side()
+    };
+    let err = engine::run(&plan, &o)
+        .map(|_| ())
+        .expect_err("--stop-after with the stock binary was accepted")
+        .to_string();
+    assert!(
+        err.contains("--stop-after 1000") && err.contains(word),
+        "{err}"
+    );
+    let o = RunOptions {
+        restart: Some(dir.path().join(CHECKPOINT_FILE)),
+        ..side()
+    };
+    let err = engine::run(&plan, &o)
+        .map(|_| ())
+        .expect_err("--restart with the stock binary was accepted")
+        .to_string();
+    assert!(
+        err.contains("cannot restart") && err.contains(word),
+        "{err}"
+    );
     assert!(
         std::fs::read_dir(dir.path()).unwrap().next().is_none(),
         "a refused run wrote into its directory"

@@ -70,6 +70,11 @@
     4. Shutdown: fluidize writes status SHUTDOWN, then host_seq = k + 1; the
        solver writes its fields to the case, solver_status STOPPED, then
        solver_seq = k + 2, and exits 0.
+    5. Write (layout version 3), between two steps: fluidize writes status
+       WRITE, then host_seq = k + 1; the solver writes its fields to the case
+       at its present time (the time directory a restart starts from) and does
+       not advance, then solver_seq = k + 2; fluidize writes status RUNNING
+       again before its next request.
 \*---------------------------------------------------------------------------*/
 
 #ifndef fluidizeShm_H
@@ -82,7 +87,7 @@ namespace fluidizeShm
 {
 
 constexpr std::uint64_t MAGIC = 0x004d48535a444c46;
-constexpr std::uint32_t LAYOUT_VERSION = 2;
+constexpr std::uint32_t LAYOUT_VERSION = 3;
 constexpr std::uint64_t ALIGN = 64;
 constexpr std::uint64_t HEADER_BYTES = 1024;
 constexpr std::uint64_t MESSAGE_BYTES = 256;
@@ -107,6 +112,7 @@ constexpr std::uint64_t OFF_MESSAGE = 512;
 
 constexpr std::uint32_t STATUS_RUNNING = 1;
 constexpr std::uint32_t STATUS_SHUTDOWN = 2;
+constexpr std::uint32_t STATUS_WRITE = 3;
 
 constexpr std::uint32_t SOLVER_STARTING = 0;
 constexpr std::uint32_t SOLVER_READY = 1;

@@ -4,6 +4,7 @@
 
 use crate::backends::liggghts::library::Resume;
 use crate::backends::liggghts::{LibraryError, LiggghtsFiles, LiggghtsLibrary};
+use crate::backends::openfoam::fluid::{OpenFoamResume, CHECKPOINT_SECTION as OPENFOAM_SECTION};
 use crate::backends::openfoam::mesh_fluid::MeshFluid;
 use crate::backends::openfoam::{OpenFoamFluid, OpenFoamOptions};
 use crate::engine::{FluidBackend, ParticleBackend, RunError, RunOptions};
@@ -27,29 +28,14 @@ pub enum Dem {
 }
 
 impl Dem {
-    /// The side of `opts.particles`; LIGGGHTS in-process resumed from the restart file of
-    /// `resume` (the checkpoint and its path) when given.
+    /// The side of `opts.particles`; LIGGGHTS in-process resumed from `resume` (its
+    /// restart file, [`resumes`]) when given.
     pub fn build(
         plan: &Plan,
         opts: &RunOptions,
-        resume: Option<(&Checkpoint, &Path)>,
+        liggghts_resume: Option<&Resume>,
     ) -> Result<Dem, RunError> {
         let out_dir = opts.out_dir.clone();
-        let liggghts_resume = match (resume, opts.particles) {
-            (Some((cp, path)), ParticleBackend::Liggghts) => Some(
-                Resume::from_checkpoint(cp, path).map_err(|reason| RunError::Restart {
-                    path: path.to_path_buf(),
-                    reason,
-                })?,
-            ),
-            (Some((cp, path)), _) if cp.contains(LIGGGHTS_SECTION) => {
-                return Err(RunError::Restart {
-                    path: path.to_path_buf(),
-                    reason: "the checkpoint was written by --particles liggghts: restart it with --particles liggghts".into(),
-                })
-            }
-            _ => None,
-        };
         match opts.particles {
             ParticleBackend::Native => NativeDem::new(plan)
                 .map(|d| Dem::Native(Box::new(d)))
@@ -58,7 +44,7 @@ impl Dem {
                 .map_err(LibraryError::Deck)
                 .and_then(|()| {
                     let dir = opts.out_dir.join("liggghts");
-                    match &liggghts_resume {
+                    match liggghts_resume {
                         Some(r) => LiggghtsLibrary::resume(plan, &dir, r),
                         None => LiggghtsLibrary::new(plan, &dir),
                     }
@@ -104,10 +90,47 @@ impl Dem {
     }
 }
 
+/// What the external sides of `opts` restart from, read from the checkpoint `cp` at `path`
+/// and checked before any work starts: LIGGGHTS's restart file, OpenFOAM's fields (each
+/// refused unless it is the one written with the checkpoint), and a checkpoint of one side
+/// refused on another.
+pub fn resumes(
+    cp: &Checkpoint,
+    path: &Path,
+    opts: &RunOptions,
+) -> Result<(Option<Resume>, Option<OpenFoamResume>), RunError> {
+    let refuse = |reason: String| RunError::Restart {
+        path: path.to_path_buf(),
+        reason,
+    };
+    let liggghts = match opts.particles {
+        ParticleBackend::Liggghts => Some(Resume::from_checkpoint(cp, path).map_err(refuse)?),
+        _ if cp.contains(LIGGGHTS_SECTION) => {
+            return Err(refuse(
+                "the checkpoint was written by --particles liggghts: restart it with --particles liggghts".into(),
+            ))
+        }
+        _ => None,
+    };
+    let openfoam =
+        match opts.fluid {
+            FluidBackend::OpenFoam if cp.contains("engine.coupled") => {
+                Some(OpenFoamResume::from_checkpoint(cp, path).map_err(refuse)?)
+            }
+            FluidBackend::Native if cp.contains(OPENFOAM_SECTION) => return Err(refuse(
+                "the checkpoint was written by --fluid openfoam: restart it with --fluid openfoam"
+                    .into(),
+            )),
+            _ => None,
+        };
+    Ok((liggghts, openfoam))
+}
+
 /// Why a run of `plan` on the sides of `opts` cannot write a checkpoint it restarts from
 /// (None: it can). The native DEM and the native fluid save their complete state; LIGGGHTS
-/// in-process writes its own restart file beside the checkpoint; the stock LIGGGHTS binary
-/// and OpenFOAM keep their state in their own processes.
+/// in-process writes its own restart file beside the checkpoint, OpenFOAM on the box grid
+/// its fields; the stock LIGGGHTS binary and OpenFOAM on a case's own mesh keep their
+/// state in their own processes.
 pub fn not_restartable(plan: &Plan, opts: &RunOptions) -> Option<String> {
     let has_particles = plan.fluid.is_none() || !plan.initial.is_empty();
     if has_particles && opts.particles == ParticleBackend::LiggghtsFiles {
@@ -116,9 +139,9 @@ pub fn not_restartable(plan: &Plan, opts: &RunOptions) -> Option<String> {
         );
     }
     let fplan = plan.fluid.as_ref()?;
-    if opts.fluid != FluidBackend::Native || fplan.openfoam_case.is_some() {
+    if fplan.openfoam_case.is_some() {
         return Some(
-            "a run with --fluid openfoam writes no checkpoint: the solver's state (its fields, its PISO history) lives in its own process; OpenFOAM's time directories in OUT/openfoam/ hold its fields, which a new run would start from, not continue exactly".into(),
+            "a fluid on an OpenFOAM case's own mesh (fluid.openfoam_case) writes no checkpoint in this version; the solver's time directories in OUT/openfoam/ hold its fields, which a new run would start from, not continue exactly".into(),
         );
     }
     None
@@ -186,10 +209,13 @@ pub fn stop_at(plan: &Plan, opts: &RunOptions, total: u64) -> u64 {
 /// The fluid side of a scene with a fluid ([`check`]ed): the native solver or OpenFOAM on
 /// the scene's box grid, or OpenFOAM on the case's own mesh (`fluid.openfoam_case`, sized to
 /// locate `particles` points per exchange).
+/// The fluid side of `opts.fluid`; OpenFOAM started from the fields of `openfoam_resume`
+/// ([`resumes`]) when given.
 pub fn build_fluid(
     plan: &Plan,
     opts: &RunOptions,
     particles: usize,
+    openfoam_resume: Option<OpenFoamResume>,
 ) -> Result<Box<dyn FluidSide>, RunError> {
     let fplan = plan.fluid.as_ref().expect("a scene with a fluid");
     let out = &opts.out_dir;
@@ -206,6 +232,7 @@ pub fn build_fluid(
     let openfoam = OpenFoamOptions {
         run_dir: out.clone(),
         segment_dir: None,
+        resume: openfoam_resume,
     };
     if let Some(case) = &fplan.openfoam_case {
         return MeshFluid::start(

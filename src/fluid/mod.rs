@@ -268,6 +268,11 @@ pub trait FluidSide {
     fn finish(&mut self) -> Result<(), FluidError> {
         Ok(())
     }
+    /// Before [`FluidSide::save`]: an external solver writes what a restart starts from
+    /// into the run directory `out` (OpenFOAM: its fields, copied beside checkpoint.bin).
+    fn prepare_checkpoint(&mut self, _out: &std::path::Path) -> Result<(), FluidError> {
+        Ok(())
+    }
     /// Saves the side's complete state for a bit-exact restart into `cp`; false when the
     /// side cannot (an external solver keeps its state in its own process).
     fn save(&self, _cp: &mut Checkpoint) -> bool {

@@ -371,6 +371,16 @@ int main(int argc, char* argv[])
                 << endl;
             break;
         }
+        if (s.load32(shm::OFF_STATUS) == shm::STATUS_WRITE)
+        {
+            // A checkpoint: the fields at the present time, no step.
+            runTime.writeNow();
+            Info<< "Fields written for fluidize's checkpoint at t = "
+                << runTime.timeName() << endl;
+            seq += 1;
+            s.store(shm::OFF_SOLVER_SEQ, seq);
+            continue;
+        }
         // Nothing read or written through a corrupt header.
         try
         {

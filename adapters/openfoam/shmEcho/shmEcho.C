@@ -70,6 +70,13 @@ int main(int argc, char* argv[])
                 std::cout << "shmEcho: shutdown after " << step - 1 << " steps\n";
                 return 0;
             }
+            if (s.load32(OFF_STATUS) == STATUS_WRITE)
+            {
+                // Nothing to write: answer, no step.
+                s.store(OFF_SOLVER_SEQ, ++seq);
+                --step;
+                continue;
+            }
             checkArrays(s);
             if (step == crashAfter)
             {

@@ -9,7 +9,8 @@
 //! fixedValue (kinematic, p / rho), U zeroGradient; no-slip and slip walls -> noSlip / slip,
 //! p fixedFluxPressure; periodic -> cyclic (empty when the axis has a single cell: the same
 //! physics, no cell coupled to itself). Schemes as the native solver: backward Euler,
-//! upwind convection, central (linear) diffusion and gradients.
+//! upwind convection, central (linear) diffusion and gradients. Fields are written in ASCII
+//! at 17 significant digits, so every double reads back exactly (a restart starts from them).
 
 use super::OpenFoamError;
 use crate::fluid::boundary::Boundary;
@@ -205,7 +206,7 @@ pub(super) fn control_dict(dt: f64, steps: u64) -> String {
         s,
         "application fluidizeFoam;\nstartFrom startTime;\nstartTime 0;\nstopAt endTime;\n\
          endTime {};\ndeltaT {};\nwriteControl timeStep;\nwriteInterval {};\npurgeWrite 0;\n\
-         writeFormat ascii;\nwritePrecision 12;\nwriteCompression off;\ntimeFormat general;\n\
+         writeFormat ascii;\nwritePrecision 17;\nwriteCompression off;\ntimeFormat general;\n\
          timePrecision 12;\nrunTimeModifiable false;\n",
         num(dt * steps as f64),
         num(dt),

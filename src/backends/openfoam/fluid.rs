@@ -8,6 +8,10 @@
 //! CPU time while we wait for it (stopped, hung) after [`crate::backends::peer::IDLE_TIMEOUT`],
 //! with the tail of its log; the segment is removed (Drop) and the output so far kept.
 //! [`SolverProcess`] is the process control on its own (also used with `shmEcho` in tests).
+//! Checkpoints: the solver writes its fields at the present time on request, fluidize keeps
+//! a copy of that time directory beside checkpoint.bin ([`RESTART_DIR`], each file's size
+//! and hash in the checkpoint), and a restart starts the new case from it
+//! ([`OpenFoamResume`]); bit for bit, as the fields are written at 17 digits.
 
 use super::case::write_case;
 use super::shm::{Array, Segment, WaitError, LAYOUT_VERSION, SOLVER_READY};
@@ -229,6 +233,16 @@ impl SolverProcess {
         }
     }
 
+    /// Asks the solver to write its fields at its present time (no step) and waits for it.
+    pub fn write_fields(&mut self) -> Result<(), OpenFoamError> {
+        self.segment.check()?;
+        self.segment.request_write(self.seq);
+        self.seq += 1;
+        let done = self.wait(self.seq, STEP_TIMEOUT, "failed writing its fields");
+        self.segment.set_running();
+        done
+    }
+
     /// Asks the solver to stop, waits for it to exit (killing it after [`STOP_TIMEOUT`]).
     pub fn stop(&mut self) -> Result<ExitStatus, OpenFoamError> {
         let Some(mut child) = self.child.take() else {
@@ -267,6 +281,123 @@ pub struct OpenFoamOptions {
     pub run_dir: PathBuf,
     /// Folder for the segment (default: /dev/shm, else the run directory).
     pub segment_dir: Option<PathBuf>,
+    /// Start from a checkpoint's copy of the solver's fields ([`OpenFoamResume`]).
+    pub resume: Option<OpenFoamResume>,
+}
+
+/// The copy of the solver's time directory a checkpoint keeps, beside checkpoint.bin.
+pub const RESTART_DIR: &str = "openfoam.restart";
+/// The checkpoint section that names that copy, its files and the side's fields.
+pub const CHECKPOINT_SECTION: &str = "openfoam.restart";
+/// Fields of the case the solver reads but never writes (set by every exchange): a
+/// restart's time directory takes them from `0/`.
+const READ_ONLY_FIELDS: [&str; 3] = ["ksl", "Us", "source"];
+
+/// Where a restarted OpenFOAM side starts: a checkpoint's copy of the solver's time
+/// directory, checked file by file against the checkpoint.
+#[derive(Debug, Clone)]
+pub struct OpenFoamResume {
+    /// The copy (`DIR/openfoam.restart`).
+    pub saved: PathBuf,
+    /// The time directory's name in the case (OpenFOAM's `timeName`).
+    pub time_name: String,
+}
+
+/// FNV-1a 64 of bytes, as hex.
+fn hash(bytes: &[u8]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        h ^= u64::from(*b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+/// The files under `dir` (relative paths, sorted) with their sizes and hashes.
+fn file_list(dir: &Path) -> Result<serde_json::Map<String, serde_json::Value>, OpenFoamError> {
+    fn walk(root: &Path, dir: &Path, out: &mut Vec<PathBuf>) -> std::io::Result<()> {
+        for e in std::fs::read_dir(dir)? {
+            let p = e?.path();
+            if p.is_dir() {
+                walk(root, &p, out)?;
+            } else {
+                out.push(p.strip_prefix(root).expect("under root").to_path_buf());
+            }
+        }
+        Ok(())
+    }
+    let mut files = Vec::new();
+    walk(dir, dir, &mut files).map_err(|e| OpenFoamError::io(dir, e))?;
+    files.sort();
+    let mut map = serde_json::Map::new();
+    for f in files {
+        let path = dir.join(&f);
+        let bytes = std::fs::read(&path).map_err(|e| OpenFoamError::io(&path, e))?;
+        map.insert(
+            f.display().to_string(),
+            serde_json::json!([bytes.len(), hash(&bytes)]),
+        );
+    }
+    Ok(map)
+}
+
+/// Copies the tree `from` into `to` (created).
+fn copy_tree(from: &Path, to: &Path) -> Result<(), OpenFoamError> {
+    std::fs::create_dir_all(to).map_err(|e| OpenFoamError::io(to, e))?;
+    for e in std::fs::read_dir(from).map_err(|e| OpenFoamError::io(from, e))? {
+        let p = e.map_err(|e| OpenFoamError::io(from, e))?.path();
+        let dest = to.join(p.file_name().expect("an entry has a name"));
+        if p.is_dir() {
+            copy_tree(&p, &dest)?;
+        } else {
+            std::fs::copy(&p, &dest).map_err(|e| OpenFoamError::io(&p, e))?;
+        }
+    }
+    Ok(())
+}
+
+impl OpenFoamResume {
+    /// The resume named by the checkpoint `cp` read from `checkpoint` (its copy in the same
+    /// directory), refused unless every file is the one the checkpoint was written with.
+    pub fn from_checkpoint(
+        cp: &crate::output::checkpoint::Checkpoint,
+        checkpoint: &Path,
+    ) -> Result<OpenFoamResume, String> {
+        let v = cp.get_json(CHECKPOINT_SECTION).map_err(|_| {
+            format!("the checkpoint was not written by --fluid openfoam (it has no section {CHECKPOINT_SECTION}); restart it with the fluid side that wrote it")
+        })?;
+        let dir = checkpoint.parent().unwrap_or(Path::new("."));
+        let saved = dir.join(v["dir"].as_str().unwrap_or(RESTART_DIR));
+        let time_name = v["time_name"]
+            .as_str()
+            .ok_or_else(|| format!("section {CHECKPOINT_SECTION}: no time_name"))?
+            .to_string();
+        let have = file_list(&saved).map_err(|e| {
+            format!(
+                "OpenFOAM's fields written with the checkpoint ({}): {e}",
+                saved.display()
+            )
+        })?;
+        let want = v["files"].as_object().cloned().unwrap_or_default();
+        if have != want {
+            let differ: std::collections::BTreeSet<&String> = want
+                .keys()
+                .chain(have.keys())
+                .filter(|k| have.get(*k) != want.get(*k))
+                .collect();
+            return Err(format!(
+                "OpenFOAM's fields in {} are not the ones written with this checkpoint ({} differ or are missing): put back the pair written together",
+                saved.display(),
+                differ
+                    .iter()
+                    .take(4)
+                    .map(|s| s.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ));
+        }
+        Ok(OpenFoamResume { saved, time_name })
+    }
 }
 
 /// The OpenFOAM fluid side.
@@ -281,6 +412,8 @@ pub struct OpenFoamFluid {
     patch_flow: [f64; 6],
     time: f64,
     seconds: [f64; 2],
+    /// What the last [`FluidSide::prepare_checkpoint`] copied (the checkpoint's section).
+    saved: Option<serde_json::Value>,
 }
 
 const STAGES: [&str; 2] = ["fluid_openfoam", "fluid_exchange"];
@@ -318,6 +451,9 @@ impl OpenFoamFluid {
         std::fs::create_dir_all(&case_dir).map_err(|e| OpenFoamError::io(&case_dir, e))?;
         write_case(config, dt, steps, &case_dir)?;
         run_utility("blockMesh", &case_dir, &[])?;
+        if let Some(r) = &opts.resume {
+            resume_case(&case_dir, r)?;
+        }
         let grid = config.grid.clone();
         let segment = match &opts.segment_dir {
             Some(d) => Segment::create(d, grid.len(), 0)?,
@@ -356,6 +492,7 @@ impl OpenFoamFluid {
             patch_flow: [0.0; 6],
             time: 0.0,
             seconds: [0.0; 2],
+            saved: None,
         };
         // Until the first step the cells hold the initial state.
         fluid.process.segment_mut().set_points_used(0)?;
@@ -375,6 +512,52 @@ impl OpenFoamFluid {
     /// Stops the solver cleanly (it writes its last fields into the case).
     pub fn stop(mut self) -> Result<ExitStatus, OpenFoamError> {
         self.process.stop()
+    }
+
+    /// Has the solver write its fields at the present time and copies that time directory
+    /// to `out/openfoam.restart` (replacing an older copy), with its files' sizes and
+    /// hashes kept for the checkpoint's section.
+    fn copy_fields(&mut self, out: &Path) -> Result<(), OpenFoamError> {
+        self.process.write_fields()?;
+        // The directory the solver just wrote: the time closest to ours.
+        let mut best: Option<(f64, String)> = None;
+        for e in
+            std::fs::read_dir(&self.case_dir).map_err(|e| OpenFoamError::io(&self.case_dir, e))?
+        {
+            let e = e.map_err(|e| OpenFoamError::io(&self.case_dir, e))?;
+            let name = e.file_name().to_string_lossy().into_owned();
+            if let (Ok(t), true) = (name.parse::<f64>(), e.path().is_dir()) {
+                let d = (t - self.time).abs();
+                if best.as_ref().is_none_or(|(b, _)| d < *b) {
+                    best = Some((d, name));
+                }
+            }
+        }
+        let tol = 1e-9 * self.time.abs().max(1e-12);
+        let Some((d, name)) = best.filter(|(d, _)| *d <= tol) else {
+            return Err(OpenFoamError::io(
+                &self.case_dir,
+                std::io::Error::other(format!(
+                    "the solver wrote no time directory at t = {} s",
+                    self.time
+                )),
+            ));
+        };
+        let _ = d;
+        let written = self.case_dir.join(&name);
+        let dest = out.join(RESTART_DIR);
+        let tmp = out.join(format!("{RESTART_DIR}.{}.tmp", std::process::id()));
+        let _ = std::fs::remove_dir_all(&tmp);
+        copy_tree(&written, &tmp)?;
+        let files = file_list(&tmp)?;
+        let _ = std::fs::remove_dir_all(&dest);
+        std::fs::rename(&tmp, &dest).map_err(|e| OpenFoamError::io(&dest, e))?;
+        self.saved = Some(serde_json::json!({
+            "dir": RESTART_DIR,
+            "time_name": name,
+            "files": files,
+        }));
+        Ok(())
     }
 
     fn exchange_error(&self, e: OpenFoamError) -> FluidError {
@@ -501,4 +684,90 @@ impl FluidSide for OpenFoamFluid {
     fn boundary_flow_rate(&self, axis: usize, side: usize) -> f64 {
         self.patch_flow[2 * axis + side]
     }
+
+    fn prepare_checkpoint(&mut self, out: &Path) -> Result<(), FluidError> {
+        self.copy_fields(out).map_err(|e| self.exchange_error(e))
+    }
+
+    /// The fields fluidize holds (the solver's last answer) and the section naming the
+    /// copy of the solver's own fields ([`FluidSide::prepare_checkpoint`]).
+    fn save(&self, cp: &mut crate::output::checkpoint::Checkpoint) -> bool {
+        let Some(saved) = &self.saved else {
+            return false;
+        };
+        cp.put_json(CHECKPOINT_SECTION, saved);
+        cp.put_vec3("openfoam.velocity", &self.velocity);
+        cp.put_f64("openfoam.pressure", &self.pressure);
+        cp.put_vec3("openfoam.pressure_gradient", &self.pressure_gradient);
+        cp.put_f64("openfoam.patch_flow", &self.patch_flow);
+        cp.put_f64("openfoam.time", &[self.time]);
+        true
+    }
+
+    fn restore(&mut self, cp: &crate::output::checkpoint::Checkpoint) -> Result<(), FluidError> {
+        let n = self.grid.len();
+        let bad = |what: String| FluidError::External {
+            side: "openfoam",
+            message: format!("checkpoint: {what}"),
+        };
+        let vec3 = |name: &str| -> Result<Vec<Vec3>, FluidError> {
+            let v = cp.get_vec3(name).map_err(|e| bad(e.to_string()))?;
+            if v.len() != n {
+                return Err(bad(format!("{name} has {} cells, the grid {n}", v.len())));
+            }
+            Ok(v)
+        };
+        self.velocity = vec3("openfoam.velocity")?;
+        self.pressure_gradient = vec3("openfoam.pressure_gradient")?;
+        let p = cp
+            .get_f64("openfoam.pressure")
+            .map_err(|e| bad(e.to_string()))?;
+        let flow = cp
+            .get_f64("openfoam.patch_flow")
+            .map_err(|e| bad(e.to_string()))?;
+        let time = cp
+            .get_f64("openfoam.time")
+            .map_err(|e| bad(e.to_string()))?;
+        if p.len() != n || flow.len() != 6 || time.len() != 1 {
+            return Err(bad(
+                "openfoam.pressure, patch_flow or time has the wrong length".into(),
+            ));
+        }
+        self.pressure.copy_from_slice(p);
+        self.patch_flow.copy_from_slice(flow);
+        self.time = time[0];
+        Ok(())
+    }
+}
+
+/// Puts the checkpoint's copy of the solver's fields into the freshly written case as the
+/// time directory it starts from (with the fields the solver reads but never writes, from
+/// `0/`), and starts the case there.
+fn resume_case(case_dir: &Path, r: &OpenFoamResume) -> Result<(), OpenFoamError> {
+    let start = case_dir.join(&r.time_name);
+    if start.exists() {
+        std::fs::remove_dir_all(&start).map_err(|e| OpenFoamError::io(&start, e))?;
+    }
+    copy_tree(&r.saved, &start)?;
+    for f in READ_ONLY_FIELDS {
+        let from = case_dir.join("0").join(f);
+        let to = start.join(f);
+        if !to.exists() {
+            std::fs::copy(&from, &to).map_err(|e| OpenFoamError::io(&from, e))?;
+        }
+    }
+    let control = case_dir.join("system/controlDict");
+    let text = std::fs::read_to_string(&control).map_err(|e| OpenFoamError::io(&control, e))?;
+    let resumed = text.replace(
+        "\nstartTime 0;\n",
+        &format!("\nstartTime {};\n", r.time_name),
+    );
+    if resumed == text {
+        return Err(OpenFoamError::io(
+            &control,
+            std::io::Error::other("no `startTime 0;` line to start the restart from"),
+        ));
+    }
+    std::fs::write(&control, resumed).map_err(|e| OpenFoamError::io(&control, e))?;
+    Ok(())
 }

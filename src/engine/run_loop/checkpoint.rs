@@ -181,8 +181,16 @@ impl Run<'_> {
     }
 
     /// Writes [`Run::checkpoint`] to `OUT/checkpoint.bin`; LIGGGHTS in-process writes its
-    /// restart file beside it.
+    /// restart file beside it, OpenFOAM a copy of its fields.
     pub(super) fn write_checkpoint(&mut self) -> Result<(), RunError> {
+        if let Some(f) = &mut self.fluid {
+            f.side
+                .prepare_checkpoint(self.out)
+                .map_err(|source| RunError::Fluid {
+                    source: Box::new(source),
+                    out_dir: self.out.to_path_buf(),
+                })?;
+        }
         let mut cp = self.checkpoint()?;
         if let Some(Dem::Liggghts(l)) = &mut self.dem {
             l.save(&mut cp, self.out)

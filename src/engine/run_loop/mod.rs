@@ -108,11 +108,14 @@ impl<'a> Run<'a> {
             Some(path) => Some(checkpoint::read(plan, path)?),
             None => None,
         };
+        let (liggghts_resume, openfoam_resume) = match &restart {
+            Some(r) => sides::resumes(&r.cp, &r.path, opts)?,
+            None => (None, None),
+        };
         std::fs::create_dir_all(out).map_err(|e| io(out, e))?;
         let has_particles = plan.fluid.is_none() || !plan.initial.is_empty();
         let mut dem = if has_particles {
-            let resume = restart.as_ref().map(|r| (&r.cp, r.path.as_path()));
-            Some(Dem::build(plan, opts, resume)?)
+            Some(Dem::build(plan, opts, liggghts_resume.as_ref())?)
         } else {
             None
         };
@@ -122,7 +125,7 @@ impl<'a> Run<'a> {
         let (fluid, series, pvd, total) = match &plan.fluid {
             Some(fplan) => {
                 let particles = dem.as_ref().map_or(0, |d| d.side().state().len());
-                let side = sides::build_fluid(plan, opts, particles)?;
+                let side = sides::build_fluid(plan, opts, particles, openfoam_resume.clone())?;
                 let coupler = plan.coupling.as_ref().map(|c| {
                     Coupler::new(
                         c.clone(),

@@ -21,7 +21,7 @@ use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 pub const MAGIC: u64 = 0x004d48535a444c46;
-pub const LAYOUT_VERSION: u32 = 2;
+pub const LAYOUT_VERSION: u32 = 3;
 pub const ALIGN: u64 = 64;
 pub const HEADER_BYTES: u64 = 1024;
 pub const MESSAGE_BYTES: u64 = 256;
@@ -46,6 +46,7 @@ pub const OFF_MESSAGE: u64 = 512;
 
 pub const STATUS_RUNNING: u32 = 1;
 pub const STATUS_SHUTDOWN: u32 = 2;
+pub const STATUS_WRITE: u32 = 3;
 
 pub const SOLVER_STARTING: u32 = 0;
 pub const SOLVER_READY: u32 = 1;
@@ -107,6 +108,7 @@ pub const LAYOUT_CONSTANTS: &[(&str, u64)] = &[
     ("OFF_MESSAGE", OFF_MESSAGE),
     ("STATUS_RUNNING", STATUS_RUNNING as u64),
     ("STATUS_SHUTDOWN", STATUS_SHUTDOWN as u64),
+    ("STATUS_WRITE", STATUS_WRITE as u64),
     ("SOLVER_STARTING", SOLVER_STARTING as u64),
     ("SOLVER_READY", SOLVER_READY as u64),
     ("SOLVER_ERROR", SOLVER_ERROR as u64),
@@ -468,6 +470,20 @@ impl Segment {
     /// Publishes our step `seq`: everything written before it becomes visible to the solver.
     pub fn publish(&self, seq: u64) {
         self.atomic64(OFF_HOST_SEQ).store(seq, Ordering::Release);
+    }
+
+    /// Asks the solver to write its fields at its present time, publishing `seq`; the
+    /// status goes back to running with [`Segment::set_running`] once it answered.
+    pub fn request_write(&self, seq: u64) {
+        self.atomic32(OFF_STATUS)
+            .store(STATUS_WRITE, Ordering::Release);
+        self.publish(seq);
+    }
+
+    /// The status of a running exchange again (after a write).
+    pub fn set_running(&self) {
+        self.atomic32(OFF_STATUS)
+            .store(STATUS_RUNNING, Ordering::Release);
     }
 
     /// Asks the solver to stop after `seq - 1` steps, publishing `seq`.
