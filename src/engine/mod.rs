@@ -8,6 +8,7 @@
 
 pub mod bed_stats;
 pub mod body_coupling;
+pub mod calibrate;
 mod coupler;
 pub mod failure;
 pub mod fluid_metrics;
