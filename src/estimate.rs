@@ -18,6 +18,91 @@ pub const CALIBRATION_DEM_STEPS: u64 = 200;
 /// Fluid steps timed by the calibration.
 pub const CALIBRATION_FLUID_STEPS: u64 = 5;
 
+/// Up to this many particles are packed for the packed calibration ([`packed_dem_step`]);
+/// its time per particle-step is scaled to the scene's count.
+pub const PACKED_CALIBRATION_PARTICLES: usize = 8000;
+/// DEM steps timed on the packed lattice.
+pub const PACKED_CALIBRATION_STEPS: u64 = 100;
+/// Overlap of neighbours on the packed lattice, as a share of the diameter.
+const PACKED_OVERLAP: f64 = 1e-3;
+
+/// Whether the sphere at `x` of radius `r` lies inside every wall.
+fn inside_walls(plan: &Plan, x: crate::vec3::Vec3, r: f64) -> bool {
+    use crate::plan::WallGeometry;
+    use crate::vec3::{dot, norm, scale, sub};
+    plan.walls.iter().all(|w| match w.geometry {
+        WallGeometry::Plane { point, normal } => dot(sub(x, point), normal) > r,
+        WallGeometry::Cylinder {
+            point,
+            axis,
+            radius,
+        } => {
+            let d = sub(x, point);
+            let radial = sub(d, scale(axis, dot(d, axis)));
+            norm(radial) < radius - r
+        }
+    })
+}
+
+/// Seconds per DEM step of the scene's particles packed: up to
+/// [`PACKED_CALIBRATION_PARTICLES`] of its largest spheres on a simple cubic lattice from the
+/// domain's floor, each touching its six neighbours (overlap [`PACKED_OVERLAP`] of the
+/// diameter), inside the walls, at rest; timed over [`PACKED_CALIBRATION_STEPS`] steps and
+/// scaled to the scene's count. What a bed costs once it has settled or packed, where the
+/// first steps of a pour or a bed inserted apart see few contacts. None without particles
+/// that move, with clumps, or when the lattice does not fit.
+pub fn packed_dem_step(plan: &Plan) -> Option<f64> {
+    let n = plan.initial.len();
+    if n < 2 || !plan.clumps.bodies.is_empty() || plan.frozen {
+        return None;
+    }
+    let r = plan.initial.radius.iter().cloned().fold(0.0, f64::max);
+    let spacing = 2.0 * r * (1.0 - PACKED_OVERLAP);
+    let (lo, hi) = (plan.domain_min, plan.domain_max);
+    let count = |a: usize| ((hi[a] - lo[a] - 2.0 * r) / spacing).floor() as i64 + 1;
+    let (nx, ny, nz) = (count(0), count(1), count(2));
+    if nx < 1 || ny < 1 || nz < 1 {
+        return None;
+    }
+    let want = n.min(PACKED_CALIBRATION_PARTICLES);
+    let mut position = Vec::with_capacity(want);
+    'fill: for k in 0..nz {
+        for j in 0..ny {
+            for i in 0..nx {
+                let x = [
+                    lo[0] + r + i as f64 * spacing,
+                    lo[1] + r + j as f64 * spacing,
+                    lo[2] + r + k as f64 * spacing,
+                ];
+                if inside_walls(plan, x, r * (1.0 - PACKED_OVERLAP)) {
+                    position.push(x);
+                    if position.len() == want {
+                        break 'fill;
+                    }
+                }
+            }
+        }
+    }
+    if position.len() < want {
+        return None;
+    }
+    let mut packed = plan.clone();
+    packed.initial = crate::particles::InitialParticles {
+        velocity: vec![[0.0; 3]; want],
+        angular_velocity: vec![[0.0; 3]; want],
+        radius: vec![r; want],
+        material: plan.initial.material[..want].to_vec(),
+        position,
+    };
+    packed.bodies.clear();
+    let mut dem = NativeDem::new(&packed).ok()?;
+    dem.advance(1).ok()?;
+    let t = Instant::now();
+    dem.advance(PACKED_CALIBRATION_STEPS).ok()?;
+    let per_step = t.elapsed().as_secs_f64() / PACKED_CALIBRATION_STEPS as f64;
+    Some(per_step * n as f64 / want as f64)
+}
+
 /// The estimated cost of a run.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Cost {
@@ -25,6 +110,11 @@ pub struct Cost {
     pub cell_steps: f64,
     /// Seconds per DEM step and per fluid step measured here (NaN when not measured).
     pub dem_step_s: f64,
+    /// Seconds per DEM step of the particles packed ([`packed_dem_step`]; NaN when not
+    /// measured).
+    pub packed_dem_step_s: f64,
+    /// The wall time with the packed DEM steps, s (NaN when not measured).
+    pub packed_wall_time_s: f64,
     pub fluid_step_s: f64,
     /// Seconds per coupling step (coupling models, exchange and the fluid step; NaN
     /// without coupled particles): it replaces the fluid step in the estimate.
@@ -77,10 +167,22 @@ pub fn estimate(plan: &Plan) -> Cost {
         part(fluid_step_s, fluid_steps)
     };
     let wall_time_s = part(dem_step_s, dem_steps) + fluid_part;
+    let packed_dem_step_s = if dem_steps > 0 {
+        packed_dem_step(plan).unwrap_or(f64::NAN)
+    } else {
+        f64::NAN
+    };
+    let packed_wall_time_s = if packed_dem_step_s.is_finite() {
+        packed_dem_step_s * dem_steps as f64 + fluid_part
+    } else {
+        f64::NAN
+    };
     Cost {
         particle_steps: particles * dem_steps as f64,
         cell_steps: cells * fluid_steps as f64,
         dem_step_s,
+        packed_dem_step_s,
+        packed_wall_time_s,
         fluid_step_s,
         coupling_step_s,
         wall_time_s,
@@ -97,7 +199,7 @@ pub fn report(c: &Cost) -> String {
     );
     let mut parts = Vec::new();
     if c.dem_step_s.is_finite() {
-        parts.push(format!("{:.3e} s per DEM step", c.dem_step_s));
+        parts.push(format!("{:.3e} s per DEM step as inserted", c.dem_step_s));
     }
     if c.fluid_step_s.is_finite() {
         parts.push(format!("{:.3e} s per fluid step", c.fluid_step_s));
@@ -111,9 +213,16 @@ pub fn report(c: &Cost) -> String {
     if !parts.is_empty() {
         let _ = writeln!(
             s,
-            "estimated wall time: {:.1} s ({}; calibrated here on the first steps, before the contacts that form later)",
+            "estimated wall time: {:.1} s as inserted ({}; calibrated here on the first steps)",
             c.wall_time_s,
             parts.join(", ")
+        );
+    }
+    if c.packed_wall_time_s.is_finite() {
+        let _ = writeln!(
+            s,
+            "  packed: {:.1} s ({:.3e} s per DEM step with every particle touching six others, as a settled or dense bed; a bed that packs runs near this one)",
+            c.packed_wall_time_s, c.packed_dem_step_s
         );
     }
     s
@@ -155,6 +264,31 @@ mod tests {
         let c = estimate(&p);
         assert!(c.coupling_step_s.is_nan() && c.dem_step_s > 0.0, "{c:?}");
         assert_eq!(c.wall_time_s, c.dem_step_s * p.dem.steps as f64);
-        assert!(!report(&c).contains("coupling step"));
+        assert_eq!(
+            c.packed_wall_time_s,
+            c.packed_dem_step_s * p.dem.steps as f64
+        );
+        let text = report(&c);
+        assert!(!text.contains("coupling step"), "{text}");
+        assert!(text.contains("packed: "), "{text}");
+    }
+
+    #[test]
+    fn the_packed_lattice_stays_inside_a_pipe() {
+        // The packing case inside a vertical pipe of radius 15 mm through the box's centre.
+        let p = plan(
+            "packing.toml",
+            &[
+                "scene.duration=0.01",
+                "particles.0.count=500",
+                "particles.0.region={min=[0.01, 0.01, 0.0], max=[0.03, 0.03, 0.15]}",
+                "walls=[{type=\"cylinder\", point=[0.02, 0.02, 0.0], axis=[0.0, 0.0, 1.0], radius=0.019}]",
+            ],
+        );
+        let r = p.initial.radius[0];
+        assert!(inside_walls(&p, [0.02, 0.02, 0.05], r));
+        assert!(!inside_walls(&p, [0.002, 0.002, 0.05], r));
+        assert!(!inside_walls(&p, [0.02, 0.02, 0.0], r), "below the floor");
+        assert!(packed_dem_step(&p).is_some_and(|t| t > 0.0));
     }
 }
