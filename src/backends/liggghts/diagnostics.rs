@@ -7,7 +7,7 @@ use crate::particles::{ContactDiagnostics, ParticleId, ParticleState};
 use crate::plan::WallGeometry;
 use crate::vec3::{self, Vec3};
 
-/// Contacts from the geometry: the particle with id 0 (row 0 when present) against every
+/// Contacts from the geometry: the particle with id 0 (in whichever row) against every
 /// wall and particle; all particle pairs when there are at most `pair_limit` particles.
 pub fn contact_diagnostics(
     s: &ParticleState,
@@ -17,11 +17,10 @@ pub fn contact_diagnostics(
     pair_limit: usize,
 ) -> ContactDiagnostics {
     let n = s.len();
-    let first = if n > 0 && s.id[0] == ParticleId(0) {
-        0
-    } else {
-        usize::MAX
-    };
+    let first =
+        s.id.iter()
+            .position(|&i| i == ParticleId(0))
+            .unwrap_or(usize::MAX);
     let touching = |i: usize, j: usize| -> bool {
         let mut d = vec3::sub(s.position[i], s.position[j]);
         for a in 0..3 {
@@ -48,8 +47,8 @@ pub fn contact_diagnostics(
             }
         }
     }
-    let first_contacts = if first == 0 {
-        wall_contacts(0) + (1..n).filter(|&j| touching(0, j)).count()
+    let first_contacts = if first < n {
+        wall_contacts(first) + (0..n).filter(|&j| j != first && touching(first, j)).count()
     } else {
         0
     };

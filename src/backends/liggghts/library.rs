@@ -2,7 +2,9 @@
 //! loaded at run time, opened without MPI, fed the deck of [`super::deck`] command by
 //! command, advanced with `run N pre no post no`; particles read in place through
 //! `lammps_extract_atom`, fluid forces written into the per-atom arrays of
-//! `couple/cfd/force/implicit` (`Ksl`, `uf`, `dragforce`), rows mapped by atom id.
+//! `couple/cfd/force/implicit` (`Ksl`, `uf`, `dragforce`), rows in LIGGGHTS's own local
+//! order (each row's id is its atom id - 1; read sequentially, 0.03 ms per 1,000 particles
+//! at 2e5, where gathering the rows in id order cost 0.33).
 //!
 //! What differs from the native side, and why:
 //! - LIGGGHTS's implicit fix adds K (u_f - v) with the velocity of the half step in its
@@ -301,10 +303,8 @@ pub struct LiggghtsLibrary {
     step: u64,
     coupled: bool,
     initial_count: usize,
-    /// Local index of each row of `state` (rows sorted by id).
+    /// Local index of each row of `state` (rows in LIGGGHTS's local order).
     local_of_row: Vec<usize>,
-    /// Scratch: local index by atom id - 1.
-    slot: Vec<usize>,
     state: ParticleState,
     diagnostics: ContactDiagnostics,
     walls: Vec<WallGeometry>,
@@ -402,7 +402,6 @@ impl LiggghtsLibrary {
             coupled,
             initial_count: plan.initial.len(),
             local_of_row: Vec::new(),
-            slot: Vec::new(),
             state: ParticleState::default(),
             diagnostics: ContactDiagnostics::default(),
             walls,
@@ -539,7 +538,8 @@ impl LiggghtsLibrary {
     }
 
     /// Reads the particles in place (pointers extracted anew: a run may reallocate them)
-    /// into `state`, rows sorted by atom id, and computes the contact diagnostics.
+    /// into `state`, rows in LIGGGHTS's local order (atom id - 1 as each row's id), and
+    /// computes the contact diagnostics.
     fn refresh(&mut self) -> Result<(), DemError> {
         let t = Instant::now();
         let n = self.nlocal();
@@ -575,25 +575,16 @@ impl LiggghtsLibrary {
                 .any(|p| p.is_null()),
                 "atom_style granular provides id, type, x, v, omega, radius and rmass"
             );
-            self.slot.clear();
-            self.slot.resize(self.initial_count, usize::MAX);
-            for i in 0..n {
-                let k = (unsafe { *id.add(i) } - 1).max(0) as usize;
-                if k >= self.slot.len() {
-                    self.slot.resize(k + 1, usize::MAX);
-                }
-                self.slot[k] = i;
-            }
+            // In LIGGGHTS's own local order: sequential reads (ids carry the identity; the
+            // engine keys what it keeps across steps by id).
             let row3 = |p: *const *const f64, i: usize| -> Vec3 {
                 unsafe {
                     let r = *p.add(i);
                     [*r, *r.add(1), *r.add(2)]
                 }
             };
-            for (k, &i) in self.slot.iter().enumerate() {
-                if i == usize::MAX {
-                    continue;
-                }
+            for i in 0..n {
+                let k = (unsafe { *id.add(i) } - 1).max(0) as usize;
                 let (r, m) = unsafe { (*radius.add(i), *rmass.add(i)) };
                 s.id.push(ParticleId(k as u64));
                 s.position.push(row3(x, i));
