@@ -80,6 +80,10 @@ fn restitution_study_writes_csv_svg_front_and_target() {
     }
 
     // One number varies: the restitution and its reference against dem.auto_fraction.
+    assert!(
+        report.values_svg,
+        "the report says study_values.svg was written"
+    );
     let values = std::fs::read_to_string(dir.path().join(study::VALUES_SVG_FILE)).unwrap();
     roxmltree::Document::parse(&values).expect("well-formed SVG");
     for label in [

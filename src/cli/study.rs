@@ -134,7 +134,7 @@ fn print_report(r: &StudyReport) {
     }
     let csv = r.out_dir.join(CSV_FILE);
     let svg = r.out_dir.join(SVG_FILE);
-    if study::values_plot::varied_number(r).is_some() {
+    if r.values_svg {
         println!(
             "wrote {}, {} and {}",
             csv.display(),

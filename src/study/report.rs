@@ -68,6 +68,8 @@ pub struct StudyReport {
     pub out_dir: PathBuf,
     /// The `[study] also` metrics recorded beside the studied one.
     pub also: Vec<String>,
+    /// Whether `study_values.svg` was written (the runs differ in one number).
+    pub values_svg: bool,
 }
 
 /// The CSV columns: run, the varied keys, the metric, reference, error, wall_time_s,

@@ -228,7 +228,7 @@ pub fn run(opts: &StudyOptions) -> Result<StudyReport, StudyError> {
         cheapest: cheapest_meeting(&points, t),
         best: best_error(&points),
     });
-    let report = StudyReport {
+    let mut report = StudyReport {
         case: base.scene.name.clone(),
         metric,
         reference,
@@ -237,6 +237,7 @@ pub fn run(opts: &StudyOptions) -> Result<StudyReport, StudyError> {
         target,
         out_dir,
         also,
+        values_svg: false,
     };
     std::fs::create_dir_all(&report.out_dir).map_err(|e| OutputError::Io {
         path: report.out_dir.clone(),
@@ -244,7 +245,7 @@ pub fn run(opts: &StudyOptions) -> Result<StudyReport, StudyError> {
     })?;
     write_csv(&report.out_dir.join(CSV_FILE), &report)?;
     write_svg(&report.out_dir.join(SVG_FILE), &report)?;
-    write_values_svg(&report.out_dir.join(VALUES_SVG_FILE), &report)?;
+    report.values_svg = write_values_svg(&report.out_dir.join(VALUES_SVG_FILE), &report)?;
     Ok(report)
 }
 

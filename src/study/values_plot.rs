@@ -142,6 +142,7 @@ mod tests {
             target: None,
             out_dir: "out".into(),
             also: vec![],
+            values_svg: false,
         }
     }
 
