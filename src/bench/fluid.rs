@@ -219,3 +219,184 @@ pub fn run(
     eprintln!("wrote {}", path.display());
     Ok(report)
 }
+
+/// The cell counts `--cells-sweep` aims at (the case's grid scaled, same shape).
+pub const SWEEP_CELLS: [f64; 4] = [1e3, 1e4, 1e5, 1e6];
+/// Largest grid OpenFOAM runs in the sweep unless told otherwise (its serial solver takes
+/// minutes per 50 steps above it on a small machine).
+pub const SWEEP_OPENFOAM_MAX_CELLS: usize = 200_000;
+/// File names of the sweep's report and plot in the output directory.
+pub const SWEEP_FILE: &str = "bench_fluid_sweep.json";
+pub const SWEEP_PLOT: &str = "bench_fluid_sweep.svg";
+
+/// The cost curve of the fluid sides: one benchmark per grid.
+#[derive(Debug, Clone, Serialize)]
+pub struct FluidSweepReport {
+    pub case: String,
+    /// Every size's rows (native first, then OpenFOAM where it ran).
+    pub rows: Vec<FluidBenchRow>,
+    /// OpenFOAM ran on the grids up to this many cells.
+    pub openfoam_max_cells: usize,
+    /// The grids whose benchmark failed (cells, why); the sweep goes on without them.
+    pub failures: Vec<(usize, String)>,
+}
+
+/// The grid `cells` scaled to about `target` cells in the same shape: every axis times
+/// (target / cells)^(1/3), rounded, at least 1.
+pub fn scaled_cells(cells: [usize; 3], target: f64) -> [usize; 3] {
+    let n = (cells[0] * cells[1] * cells[2]) as f64;
+    let f = (target / n).cbrt();
+    cells.map(|c| ((c as f64 * f).round() as usize).max(1))
+}
+
+/// Runs [`run`] on the case's grid scaled to each of [`SWEEP_CELLS`] (the first thread
+/// count; OpenFOAM too on grids up to `openfoam_max_cells`, none when 0), into
+/// `out/sweep_CELLS`, and writes [`SWEEP_FILE`] and the log-log [`SWEEP_PLOT`] of
+/// cell-steps/s against cells into `out`. A grid that fails (a coupled bed can blow up on
+/// cells far below its beads' size) is reported and left out; an error only when all do.
+pub fn sweep(
+    case: &Path,
+    set: &[String],
+    threads: &[usize],
+    openfoam_max_cells: usize,
+    out: &Path,
+) -> Result<FluidSweepReport, BenchError> {
+    let (_, plan0) = case::load(case, set)?;
+    let Some(f) = &plan0.fluid else {
+        return Err(BenchError::NoFluid {
+            case: case.to_path_buf(),
+        });
+    };
+    let base = f.config.grid.cells;
+    let threads = &threads[..threads.len().min(1)];
+    let mut rows = Vec::new();
+    let mut failures = Vec::new();
+    for target in SWEEP_CELLS {
+        let c = scaled_cells(base, target);
+        let n = c[0] * c[1] * c[2];
+        let mut s = set.to_vec();
+        s.push(format!("fluid.cells=[{},{},{}]", c[0], c[1], c[2]));
+        let with_openfoam = n <= openfoam_max_cells;
+        match run(
+            case,
+            &s,
+            threads,
+            with_openfoam,
+            &out.join(format!("sweep_{n}")),
+        ) {
+            Ok(r) => rows.extend(r.rows),
+            Err(e) => {
+                eprintln!("warning: the sweep's grid of {n} cells failed, going on: {e}");
+                failures.push((n, e.to_string()));
+            }
+        }
+    }
+    if rows.is_empty() {
+        if let Some((n, why)) = failures.first() {
+            return Err(BenchError::Write {
+                path: out.to_path_buf(),
+                reason: format!("every grid of the sweep failed; the first ({n} cells): {why}"),
+            });
+        }
+    }
+    let report = FluidSweepReport {
+        case: plan0.name.clone(),
+        rows,
+        openfoam_max_cells,
+        failures,
+    };
+    std::fs::create_dir_all(out).map_err(BenchError::write(out))?;
+    let json = serde_json::to_string_pretty(&report).expect("plain data serialises");
+    let path = out.join(SWEEP_FILE);
+    std::fs::write(&path, json).map_err(BenchError::write(&path))?;
+    let plot = out.join(SWEEP_PLOT);
+    sweep_plot(&report, &plot)?;
+    eprintln!("wrote {} and {}", path.display(), plot.display());
+    Ok(report)
+}
+
+/// The sweep's log-log plot: cell-steps per second of the fluid step against cells, one
+/// line per side.
+fn sweep_plot(report: &FluidSweepReport, path: &Path) -> Result<(), BenchError> {
+    use crate::output::plot::line::{line_plot_svg, PlotOptions, Series};
+    let series: Vec<Series> = ["native", "openfoam"]
+        .iter()
+        .map(|side| Series {
+            name: side.to_string(),
+            points: report
+                .rows
+                .iter()
+                .filter(|r| r.side == *side)
+                .map(|r| (r.cells as f64, r.cell_steps_per_s))
+                .collect(),
+        })
+        .filter(|s| !s.points.is_empty())
+        .collect();
+    line_plot_svg(
+        path,
+        &format!(
+            "{}: fluid step throughput against grid size ({FLUID_BENCH_STEPS} coupled steps each)",
+            report.case
+        ),
+        "cells",
+        "fluid cell-steps per second (1/s)",
+        &series,
+        PlotOptions {
+            log_x: true,
+            log_y: true,
+            markers: true,
+            ..Default::default()
+        },
+    )
+    .map_err(|e| BenchError::Write {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    })
+}
+
+#[cfg(test)]
+mod sweep_tests {
+    use super::*;
+
+    #[test]
+    fn grids_scale_in_shape_to_about_the_target() {
+        assert_eq!(scaled_cells([5, 5, 30], 750.0), [5, 5, 30]);
+        assert_eq!(scaled_cells([5, 5, 30], 1e3), [6, 6, 33]);
+        assert_eq!(scaled_cells([5, 5, 30], 1e6), [55, 55, 330]);
+        // An axis never drops below one cell.
+        assert_eq!(scaled_cells([1, 5, 30], 10.0), [1, 2, 12]);
+    }
+
+    #[test]
+    fn the_plot_draws_one_line_per_side() {
+        let row = |side: &str, cells: usize, rate: f64| FluidBenchRow {
+            side: side.into(),
+            threads: 1,
+            cells,
+            steps: 50,
+            fluid_step_s: 1.0,
+            coupled_step_s: 1.0,
+            cell_steps_per_s: rate,
+            pressure_iterations_per_step: 8.0,
+            pressure_preconditioner: String::new(),
+        };
+        let report = FluidSweepReport {
+            case: "bed".into(),
+            rows: vec![
+                row("native", 1000, 5e5),
+                row("openfoam", 1000, 2e5),
+                row("native", 100_000, 4e5),
+            ],
+            openfoam_max_cells: 1000,
+            failures: vec![],
+        };
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join(SWEEP_PLOT);
+        sweep_plot(&report, &path).unwrap();
+        let svg = std::fs::read_to_string(&path).unwrap();
+        assert_eq!(svg.matches("<polyline").count(), 2, "{svg}");
+        for text in ["native", "openfoam", "cells", "cell-steps per second (1/s)"] {
+            assert!(svg.contains(text), "{text}");
+        }
+    }
+}

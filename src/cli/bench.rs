@@ -35,6 +35,13 @@ pub struct BenchArgs {
     /// Skip the OpenFOAM fluid run of --fluid-case (the native rows only, e.g. at 1e6 cells).
     #[arg(long)]
     no_openfoam: bool,
+    /// With --fluid-case: the cost curve, the case's grid scaled to about 1e3, 1e4, 1e5 and
+    /// 1e6 cells (bench_fluid_sweep.json and a log-log bench_fluid_sweep.svg).
+    #[arg(long, requires = "fluid_case")]
+    cells_sweep: bool,
+    /// With --cells-sweep: OpenFOAM runs the grids up to this many cells.
+    #[arg(long, default_value_t = fluid::SWEEP_OPENFOAM_MAX_CELLS, requires = "cells_sweep")]
+    sweep_openfoam_max_cells: usize,
 }
 
 /// Runs the benchmarks asked for, the DEM one first, and prints each table.
@@ -51,6 +58,20 @@ pub fn bench(args: BenchArgs) -> Result<(), CliError> {
             },
         )?;
         print_dem_report(&report);
+    }
+    if let (Some(case), true) = (&args.fluid_case, args.cells_sweep) {
+        let openfoam_max = if args.no_openfoam {
+            0
+        } else {
+            args.sweep_openfoam_max_cells
+        };
+        let report = fluid::sweep(case, &args.fluid_set, &args.threads, openfoam_max, &out)
+            .map_err(|source| CliError::FluidBench {
+                case: case.clone(),
+                source: Box::new(source),
+            })?;
+        print_sweep_report(&report);
+        return Ok(());
     }
     if let Some(case) = args.fluid_case {
         let report = fluid::run(
@@ -134,6 +155,28 @@ fn print_dem_report(r: &BenchReport) {
                 e.stalls
             );
         }
+    }
+}
+
+/// The sweep's table: one row per side and grid.
+fn print_sweep_report(r: &crate::bench::fluid::FluidSweepReport) {
+    println!("fluid cost curve `{}`", r.case);
+    println!(
+        "{:<10} {:>8} {:>14} {:>14} {:>18}",
+        "fluid", "cells", "fluid step s", "cell-steps/s", "pressure it./step"
+    );
+    for row in &r.rows {
+        println!(
+            "{:<10} {:>8} {:>14.4e} {:>14.4e} {:>18.1}",
+            row.side,
+            row.cells,
+            row.fluid_step_s,
+            row.cell_steps_per_s,
+            row.pressure_iterations_per_step
+        );
+    }
+    for (n, why) in &r.failures {
+        println!("{n} cells: failed: {why}");
     }
 }
 
