@@ -1,5 +1,5 @@
 //! The cost of a coupling step measured on the scene itself, for `fluidize check`'s
-//! wall-time estimate ([`crate::estimate`]): a few steps of the coupler on the native sides
+//! wall-time estimate (src/estimate.rs): a few steps of the coupler on the native sides
 //! at the initial particles (the coupling models, the exchange and the fluid step it
 //! drives), timed. The fluid timed alone misses the coupling models, which cost as much as
 //! the rest in a dense bed; the DEM steps between two couplings are timed on their own.

@@ -32,6 +32,10 @@
 //! continues that run bit for bit (tests/restart_liggghts.rs); a run that writes
 //! checkpoints differs from one that writes none by those setups.
 
+pub use super::ffi::LIBRARY;
+use super::ffi::{stdout_to, Api};
+use super::restart::file_hash;
+pub use super::restart::{Resume, CHECKPOINT_SECTION, RESTART_FILE};
 use super::{run_liggghts, DeckFiles, LiggghtsError};
 use crate::backends::liggghts::diagnostics::contact_diagnostics;
 use crate::output::checkpoint::Checkpoint;
@@ -45,8 +49,6 @@ use std::path::{Path, PathBuf};
 use std::sync::{Mutex, MutexGuard, OnceLock};
 use std::time::Instant;
 
-/// The shared library the backend loads.
-pub const LIBRARY: &str = "libliggghts.so.3";
 /// How to install it, as the not-loaded error says it.
 pub const LIBRARY_INSTALL_HINT: &str =
     "install it with `sudo bash scripts/install-external.sh --liggghts-only`";
@@ -56,70 +58,6 @@ pub const LIBRARY_LOG: &str = "log.liggghts";
 pub const LIBRARY_SCREEN: &str = "screen.liggghts";
 /// Up to this many particles `active_contacts` counts particle pairs too (O(n^2) test).
 pub const PAIR_COUNT_LIMIT: usize = 512;
-/// LIGGGHTS's restart file, beside fluidize's checkpoint.bin.
-pub const RESTART_FILE: &str = "liggghts.restart";
-/// The checkpoint section that names the restart file and the side's counters.
-pub const CHECKPOINT_SECTION: &str = "liggghts.restart";
-
-/// Where a resumed in-process run starts: LIGGGHTS's restart file and what fluidize counted.
-#[derive(Debug, Clone)]
-pub struct Resume {
-    /// The restart file (checked against the checkpoint's size and hash).
-    pub file: PathBuf,
-    /// DEM steps done.
-    pub step: u64,
-    /// Atoms in the file.
-    pub atoms: usize,
-}
-
-/// FNV-1a 64 of a file's bytes, as hex.
-fn file_hash(bytes: &[u8]) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in bytes {
-        h ^= u64::from(*b);
-        h = h.wrapping_mul(0x0100_0000_01b3);
-    }
-    format!("{h:016x}")
-}
-
-impl Resume {
-    /// The restart named by the checkpoint `cp` read from `checkpoint` (its file in the same
-    /// directory), refused unless the file is the one the checkpoint was written with.
-    pub fn from_checkpoint(cp: &Checkpoint, checkpoint: &Path) -> Result<Resume, String> {
-        let v = cp.get_json(CHECKPOINT_SECTION).map_err(|_| {
-            format!("the checkpoint was not written by --particles liggghts (it has no section {CHECKPOINT_SECTION}); restart it with the particle side that wrote it")
-        })?;
-        let name = v["file"].as_str().unwrap_or(RESTART_FILE);
-        let dir = checkpoint.parent().unwrap_or(Path::new("."));
-        let file = dir.join(name);
-        let bytes = std::fs::read(&file).map_err(|e| {
-            format!(
-                "LIGGGHTS's restart file {} (written with the checkpoint): {e}",
-                file.display()
-            )
-        })?;
-        let (want_bytes, want_hash) = (v["bytes"].as_u64(), v["fnv1a"].as_str());
-        if want_bytes != Some(bytes.len() as u64) || want_hash != Some(file_hash(&bytes).as_str()) {
-            return Err(format!(
-                "LIGGGHTS's restart file {} is not the one written with this checkpoint ({} bytes, the checkpoint says {}): put back the pair written together",
-                file.display(),
-                bytes.len(),
-                want_bytes.map_or("nothing".into(), |b| b.to_string())
-            ));
-        }
-        let (Some(step), Some(atoms)) = (v["step"].as_u64(), v["atoms"].as_u64()) else {
-            return Err(format!(
-                "section {CHECKPOINT_SECTION}: no step or atom count"
-            ));
-        };
-        Ok(Resume {
-            file,
-            step,
-            atoms: atoms as usize,
-        })
-    }
-}
-
 /// Errors of opening LIGGGHTS in-process. Exit code 1.
 #[derive(Debug, thiserror::Error)]
 pub enum LibraryError {
@@ -134,54 +72,8 @@ pub enum LibraryError {
     Setup { message: String, log: PathBuf },
 }
 
-/// Function pointers of the C library interface (library.h).
-struct Api {
-    open_no_mpi: unsafe extern "C" fn(c_int, *mut *mut c_char, *mut *mut c_void),
-    close: unsafe extern "C" fn(*mut c_void),
-    command: unsafe extern "C" fn(*mut c_void, *const c_char) -> *mut c_char,
-    extract_global: unsafe extern "C" fn(*mut c_void, *const c_char) -> *mut c_void,
-    extract_atom: unsafe extern "C" fn(*mut c_void, *const c_char) -> *mut c_void,
-    extract_fix:
-        unsafe extern "C" fn(*mut c_void, *const c_char, c_int, c_int, c_int, c_int) -> *mut c_void,
-    get_natoms: unsafe extern "C" fn(*mut c_void) -> c_int,
-}
-
-/// The library, loaded once per process and never unloaded (MPI and LIGGGHTS keep global
-/// state that does not survive an unload).
 fn api() -> Result<&'static Api, LibraryError> {
-    static API: OnceLock<Result<Api, String>> = OnceLock::new();
-    API.get_or_init(load)
-        .as_ref()
-        .map_err(|reason| LibraryError::NotLoaded {
-            reason: reason.clone(),
-        })
-}
-
-fn load() -> Result<Api, String> {
-    // RTLD_GLOBAL: Open MPI's plugins, loaded by MPI_Init, resolve libmpi's symbols globally.
-    let lib = unsafe {
-        libloading::os::unix::Library::open(
-            Some(LIBRARY),
-            libloading::os::unix::RTLD_NOW | libloading::os::unix::RTLD_GLOBAL,
-        )
-    }
-    .map_err(|e| e.to_string())?;
-    let lib: &'static libloading::os::unix::Library = Box::leak(Box::new(lib));
-    macro_rules! sym {
-        ($name:literal) => {
-            *unsafe { lib.get(concat!($name, "\0").as_bytes()) }
-                .map_err(|e| format!("symbol {}: {e}", $name))?
-        };
-    }
-    Ok(Api {
-        open_no_mpi: sym!("lammps_open_no_mpi"),
-        close: sym!("lammps_close"),
-        command: sym!("lammps_command"),
-        extract_global: sym!("lammps_extract_global"),
-        extract_atom: sym!("lammps_extract_atom"),
-        extract_fix: sym!("lammps_extract_fix"),
-        get_natoms: sym!("lammps_get_natoms"),
-    })
+    super::ffi::api().map_err(|reason| LibraryError::NotLoaded { reason })
 }
 
 /// Whether libliggghts.so.3 can be loaded here.
@@ -195,44 +87,6 @@ static INSTANCE: Mutex<()> = Mutex::new(());
 
 /// The log of the running instance, for the exit hook.
 static RUNNING_LOG: Mutex<Option<PathBuf>> = Mutex::new(None);
-
-extern "C" {
-    fn atexit(callback: extern "C" fn()) -> c_int;
-    fn dup(fd: c_int) -> c_int;
-    fn dup2(from: c_int, to: c_int) -> c_int;
-    fn close(fd: c_int) -> c_int;
-    fn fflush(stream: *mut c_void) -> c_int;
-}
-
-/// Runs `f` with the process's standard output appended to `file`: LIGGGHTS's
-/// `read_restart` prints its version with `printf`, past its `-screen` file.
-fn stdout_to<T>(file: &Path, f: impl FnOnce() -> T) -> T {
-    use std::io::Write;
-    use std::os::fd::AsRawFd;
-    let Ok(target) = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(file)
-    else {
-        return f();
-    };
-    let _ = std::io::stdout().flush();
-    let saved = unsafe {
-        fflush(std::ptr::null_mut());
-        dup(1)
-    };
-    if saved < 0 {
-        return f();
-    }
-    unsafe { dup2(target.as_raw_fd(), 1) };
-    let out = f();
-    unsafe {
-        fflush(std::ptr::null_mut());
-        dup2(saved, 1);
-        close(saved);
-    }
-    out
-}
 
 /// Runs when LIGGGHTS calls `exit` on an error: passes its own `ERROR` line on.
 extern "C" fn report_liggghts_exit() {
@@ -253,7 +107,7 @@ extern "C" fn report_liggghts_exit() {
 fn register_exit_hook() {
     static ONCE: OnceLock<()> = OnceLock::new();
     ONCE.get_or_init(|| unsafe {
-        atexit(report_liggghts_exit);
+        super::ffi::atexit(report_liggghts_exit);
     });
 }
 
@@ -725,38 +579,5 @@ impl ParticleSide for LiggghtsLibrary {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn setup_drops_the_run_and_adds_coupling_fixes() {
-        let script =
-            "# c\natom_style granular\n\nneighbor 2e-4 bin\nfix integr all nve/sphere\nrun 400\n";
-        assert_eq!(
-            setup_commands(script, false, 1000),
-            vec![
-                "atom_style granular",
-                "neighbor 2e-4 bin",
-                "fix integr all nve/sphere"
-            ]
-        );
-        let coupled = setup_commands(script, true, 1);
-        assert_eq!(coupled.len(), 5);
-        assert_eq!(coupled[1], "neighbor 2e-4 nsq");
-        assert!(coupled[3].contains("couple/cfd couple_every 0 mpi"));
-        assert!(coupled[4].ends_with("couple/cfd/force/implicit"));
-    }
-
-    #[test]
-    fn not_loaded_error_says_how_to_install() {
-        let msg = LibraryError::NotLoaded {
-            reason: "libliggghts.so.3: cannot open shared object file".into(),
-        }
-        .to_string();
-        assert!(msg.contains("LIGGGHTS is not installed"), "{msg}");
-        assert!(
-            msg.contains("sudo bash scripts/install-external.sh --liggghts-only"),
-            "{msg}"
-        );
-    }
-}
+#[path = "library_tests.rs"]
+mod tests;

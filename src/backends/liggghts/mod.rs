@@ -9,8 +9,10 @@ pub mod deck;
 pub mod diagnostics;
 pub mod exchange_bench;
 pub mod export;
+mod ffi;
 pub mod files;
 pub mod library;
+pub mod restart;
 pub mod run;
 
 use std::path::PathBuf;

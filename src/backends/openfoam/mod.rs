@@ -8,6 +8,7 @@ pub mod bench;
 pub mod case;
 pub mod fluid;
 pub mod mesh_fluid;
+pub mod restart;
 pub mod shm;
 
 pub use fluid::{OpenFoamFluid, OpenFoamOptions};
