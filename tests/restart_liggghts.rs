@@ -15,7 +15,7 @@
 mod common;
 
 use fluidize::backends::liggghts::library::RESTART_FILE;
-use fluidize::engine::{self, ParticleBackend, RunOptions, CHECKPOINT_FILE, TIME_SERIES_FILE};
+use fluidize::engine::{self, ParticleBackend, RunOptions, CHECKPOINT_FILE};
 use fluidize::plan::Plan;
 use std::path::Path;
 
@@ -50,25 +50,12 @@ fn stopped_and_restarted_equals_uninterrupted(plan: &Plan, k: u64, a: &Path, b: 
     .expect("restarted run");
     assert_eq!(sb.status, "completed");
     assert_eq!(sa.steps.particles, sb.steps.particles);
-    let series = |d: &Path| common::read(&d.join(TIME_SERIES_FILE));
-    assert_eq!(
-        series(a),
-        series(b),
-        "the restarted run's time series is the uninterrupted run's"
-    );
+    common::same_series_and_metrics(a, b, &sa, &sb);
     let bytes = |d: &Path| std::fs::read(d.join(RESTART_FILE)).expect("restart file");
     assert!(
         bytes(a) == bytes(b),
         "LIGGGHTS's final state (its restart file) differs between the uninterrupted and the restarted run"
     );
-    for (name, va) in &sa.metrics {
-        assert_eq!(
-            va.to_bits(),
-            sb.metrics[name].to_bits(),
-            "metric {name}: {va} against {}",
-            sb.metrics[name]
-        );
-    }
 }
 
 #[test]
@@ -100,32 +87,30 @@ fn liggghts_pour_restarts_bit_for_bit() {
     )
     .expect("stopped run");
     std::fs::copy(a.path().join(RESTART_FILE), c.path().join(RESTART_FILE)).unwrap();
-    let err = engine::run(
+    let msg = common::refused(
         &plan,
         &RunOptions {
             restart: Some(c.path().join(CHECKPOINT_FILE)),
             ..liggghts(c.path())
         },
-    )
-    .expect_err("a restart file of another run");
-    let msg = err.to_string();
+        "a restart file of another run",
+    );
     assert!(
         msg.contains(RESTART_FILE) && msg.contains("is not the one written with this checkpoint"),
         "{msg}"
     );
 
     // A LIGGGHTS checkpoint is not restarted on the native side.
-    let err = engine::run(
+    let err = common::refused(
         &plan,
         &RunOptions {
             restart: Some(b.path().join(CHECKPOINT_FILE)),
             ..common::quiet(b.path())
         },
-    )
-    .expect_err("a LIGGGHTS checkpoint on the native side");
+        "a LIGGGHTS checkpoint on the native side",
+    );
     assert!(
-        err.to_string()
-            .contains("restart it with --particles liggghts"),
+        err.contains("restart it with --particles liggghts"),
         "{err}"
     );
 }
@@ -155,16 +140,15 @@ fn liggghts_with_native_fluid_restarts_bit_for_bit() {
 fn liggghts_files_is_not_restartable() {
     let plan = common::plan("packing", &["scene.duration=0.01"]);
     let dir = tempfile::tempdir().unwrap();
-    let err = engine::run(
+    let msg = common::refused(
         &plan,
         &RunOptions {
             stop_after_steps: Some(10),
             particles: ParticleBackend::LiggghtsFiles,
             ..common::quiet(dir.path())
         },
-    )
-    .expect_err("--stop-after with the stock binary");
-    let msg = err.to_string();
+        "--stop-after with the stock binary",
+    );
     assert!(
         msg.contains("--particles liggghts-files writes no checkpoint")
             && msg.contains("--particles liggghts (in-process) restarts"),

@@ -16,7 +16,6 @@ mod common;
 
 use fluidize::backends::liggghts::library::RESTART_FILE;
 use fluidize::backends::openfoam::fluid::RESTART_DIR;
-use fluidize::engine::TIME_SERIES_FILE;
 use fluidize::engine::{self, FluidBackend, ParticleBackend, RunOptions, CHECKPOINT_FILE};
 use fluidize::output::checkpoint::Checkpoint;
 use fluidize::output::summary::Summary;
@@ -71,24 +70,6 @@ fn stop_and_restart(plan: &Plan, k: u64, b: &Path, particles: ParticleBackend) -
     s
 }
 
-fn same_series_and_metrics(a: &Path, b: &Path, sa: &Summary, sb: &Summary) {
-    assert_eq!(
-        common::read(&a.join(TIME_SERIES_FILE)),
-        common::read(&b.join(TIME_SERIES_FILE)),
-        "the restarted run's time series is the uninterrupted run's"
-    );
-    assert_eq!(sa.steps.fluid, sb.steps.fluid);
-    assert_eq!(sa.metrics.len(), sb.metrics.len());
-    for (name, va) in &sa.metrics {
-        assert_eq!(
-            va.to_bits(),
-            sb.metrics[name].to_bits(),
-            "metric {name}: {va} against {}",
-            sb.metrics[name]
-        );
-    }
-}
-
 #[test]
 fn native_dem_with_openfoam_restarts_bit_for_bit() {
     if !common::openfoam_available("native_dem_with_openfoam_restarts_bit_for_bit") {
@@ -100,7 +81,7 @@ fn native_dem_with_openfoam_restarts_bit_for_bit() {
     let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     let sa = engine::run(&plan, &opts(a.path(), ParticleBackend::Native)).expect("run");
     let sb = stop_and_restart(&plan, k, b.path(), ParticleBackend::Native);
-    same_series_and_metrics(a.path(), b.path(), &sa, &sb);
+    common::same_series_and_metrics(a.path(), b.path(), &sa, &sb);
     // The final particles and fluid, bit for bit.
     let ca = Checkpoint::read(&a.path().join(CHECKPOINT_FILE)).unwrap();
     let cb = Checkpoint::read(&b.path().join(CHECKPOINT_FILE)).unwrap();
@@ -113,14 +94,10 @@ fn native_dem_with_openfoam_restarts_bit_for_bit() {
         "openfoam.pressure_gradient",
         "openfoam.time",
     ] {
-        let bits = |c: &Checkpoint| -> Vec<u64> {
-            c.get_f64(name)
-                .unwrap()
-                .iter()
-                .map(|x| x.to_bits())
-                .collect()
-        };
-        assert!(bits(&ca) == bits(&cb), "{name} differs after the restart");
+        assert!(
+            common::section_bits(&ca, name) == common::section_bits(&cb, name),
+            "{name} differs after the restart"
+        );
     }
 
     // The copy of the fields is checked against the checkpoint.
@@ -136,45 +113,40 @@ fn native_dem_with_openfoam_restarts_bit_for_bit() {
     let p = c.path().join(RESTART_DIR).join("p");
     let text = common::read(&p);
     std::fs::write(&p, format!("{text}// edited\n")).unwrap();
-    let err = engine::run(
+    let msg = common::refused(
         &plan,
         &RunOptions {
             restart: Some(c.path().join(CHECKPOINT_FILE)),
             ..opts(c.path(), ParticleBackend::Native)
         },
-    )
-    .expect_err("an edited field file");
-    let msg = err.to_string();
+        "an edited field file",
+    );
     assert!(
         msg.contains("are not the ones written with this checkpoint") && msg.contains("(p differ"),
         "{msg}"
     );
     // An OpenFOAM checkpoint on the native fluid, a native one on OpenFOAM.
-    let err = engine::run(
+    let err = common::refused(
         &plan,
         &RunOptions {
             restart: Some(b.path().join(CHECKPOINT_FILE)),
             ..common::quiet(b.path())
         },
-    )
-    .expect_err("an OpenFOAM checkpoint on the native fluid");
-    assert!(
-        err.to_string().contains("restart it with --fluid openfoam"),
-        "{err}"
+        "an OpenFOAM checkpoint on the native fluid",
     );
+    assert!(err.contains("restart it with --fluid openfoam"), "{err}");
     let d = tempfile::tempdir().unwrap();
     common::run_stopped(&plan, k, d.path());
-    let err = engine::run(
+    let err = common::refused(
         &plan,
         &RunOptions {
             restart: Some(d.path().join(CHECKPOINT_FILE)),
             ..opts(d.path(), ParticleBackend::Native)
         },
-    )
-    .expect_err("a native checkpoint on OpenFOAM");
+        "a native checkpoint on OpenFOAM",
+    );
     assert!(
-        err.to_string()
-            .contains("the checkpoint was not written by --fluid openfoam"),
+        err.contains("the checkpoint was not written by --fluid openfoam"),
         "{err}"
     );
 }
@@ -194,7 +166,7 @@ fn liggghts_with_openfoam_restarts_bit_for_bit() {
     let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     let sa = engine::run(&plan, &opts(a.path(), ParticleBackend::Liggghts)).expect("run");
     let sb = stop_and_restart(&plan, k, b.path(), ParticleBackend::Liggghts);
-    same_series_and_metrics(a.path(), b.path(), &sa, &sb);
+    common::same_series_and_metrics(a.path(), b.path(), &sa, &sb);
     let bytes = |d: &Path| std::fs::read(d.join(RESTART_FILE)).unwrap();
     assert!(
         bytes(a.path()) == bytes(b.path()),

@@ -165,3 +165,41 @@ pub fn metric(s: &Summary, name: &str) -> f64 {
         .get(name)
         .unwrap_or_else(|| panic!("no metric {name}"))
 }
+
+/// Runs `plan` with `opts`, which must be refused (`what` says what was wrongly accepted);
+/// the error's text.
+pub fn refused(plan: &Plan, opts: &RunOptions, what: &str) -> String {
+    engine::run(plan, opts)
+        .map(|_| ())
+        .expect_err(what)
+        .to_string()
+}
+
+/// The bits of a checkpoint's f64 section (it must be there).
+pub fn section_bits(cp: &fluidize::output::checkpoint::Checkpoint, name: &str) -> Vec<u64> {
+    cp.get_f64(name)
+        .unwrap_or_else(|e| panic!("{name}: {e}"))
+        .iter()
+        .map(|x| x.to_bits())
+        .collect()
+}
+
+/// Two runs in `a` and `b` wrote the same time series and the same metrics, bit for bit.
+pub fn same_series_and_metrics(a: &Path, b: &Path, sa: &Summary, sb: &Summary) {
+    assert_eq!(
+        read(&a.join(engine::TIME_SERIES_FILE)),
+        read(&b.join(engine::TIME_SERIES_FILE)),
+        "the restarted run's time series is the uninterrupted run's"
+    );
+    assert_eq!(sa.steps.fluid, sb.steps.fluid);
+    assert_eq!(sa.steps.particles, sb.steps.particles);
+    assert_eq!(sa.metrics.len(), sb.metrics.len());
+    for (name, va) in &sa.metrics {
+        assert_eq!(
+            va.to_bits(),
+            sb.metrics[name].to_bits(),
+            "metric {name}: {va} against {}",
+            sb.metrics[name]
+        );
+    }
+}
