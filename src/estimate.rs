@@ -29,18 +29,14 @@ const PACKED_OVERLAP: f64 = 1e-3;
 /// Whether the sphere at `x` of radius `r` lies inside every wall.
 fn inside_walls(plan: &Plan, x: crate::vec3::Vec3, r: f64) -> bool {
     use crate::plan::WallGeometry;
-    use crate::vec3::{dot, norm, scale, sub};
+    use crate::vec3::{dot, from_axis, norm, sub};
     plan.walls.iter().all(|w| match w.geometry {
         WallGeometry::Plane { point, normal } => dot(sub(x, point), normal) > r,
         WallGeometry::Cylinder {
             point,
             axis,
             radius,
-        } => {
-            let d = sub(x, point);
-            let radial = sub(d, scale(axis, dot(d, axis)));
-            norm(radial) < radius - r
-        }
+        } => norm(from_axis(x, point, axis)) < radius - r,
     })
 }
 

@@ -66,7 +66,10 @@ impl BenchError {
     /// 2 for bad input, 1 for anything that failed while benchmarking.
     pub fn exit_code(&self) -> i32 {
         match self {
-            BenchError::LiggghtsChoice(_) | BenchError::Case(_) => 2,
+            BenchError::LiggghtsChoice(_)
+            | BenchError::Case(_)
+            | BenchError::NoFluid { .. }
+            | BenchError::OwnMesh { .. } => 2,
             _ => 1,
         }
     }

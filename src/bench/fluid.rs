@@ -85,18 +85,11 @@ fn mean_pressure_iterations(dir: &Path) -> f64 {
     sum / n
 }
 
-/// Runs the benchmark of the fluid sides on `case` (with `set` applied) into `out`: the
-/// native fluid on each of `threads` (`dem.threads`, the run's one count), then OpenFOAM
-/// (unless `openfoam` is false) on the first.
-pub fn run(
-    case: &Path,
-    set: &[String],
-    threads: &[usize],
-    openfoam: bool,
-    out: &Path,
-) -> Result<FluidBenchReport, BenchError> {
-    let (_, plan0) = case::load(case, set)?;
-    let Some(f) = &plan0.fluid else {
+/// The plan of the fluid benchmark's scene, refused without a fluid or on an OpenFOAM
+/// case's own mesh (the benchmark compares the two sides on fluidize's grid).
+fn fluid_case_plan(case: &Path, set: &[String]) -> Result<crate::plan::Plan, BenchError> {
+    let (_, plan) = case::load(case, set)?;
+    let Some(f) = &plan.fluid else {
         return Err(BenchError::NoFluid {
             case: case.to_path_buf(),
         });
@@ -107,6 +100,21 @@ pub fn run(
             openfoam_case: of.clone(),
         });
     }
+    Ok(plan)
+}
+
+/// Runs the benchmark of the fluid sides on `case` (with `set` applied) into `out`: the
+/// native fluid on each of `threads` (`dem.threads`, the run's one count), then OpenFOAM
+/// (unless `openfoam` is false) on the first.
+pub fn run(
+    case: &Path,
+    set: &[String],
+    threads: &[usize],
+    openfoam: bool,
+    out: &Path,
+) -> Result<FluidBenchReport, BenchError> {
+    let plan0 = fluid_case_plan(case, set)?;
+    let f = plan0.fluid.as_ref().expect("checked");
     let mut set = set.to_vec();
     set.push(format!(
         "scene.duration={:e}",
@@ -261,13 +269,8 @@ pub fn sweep(
     openfoam_max_cells: usize,
     out: &Path,
 ) -> Result<FluidSweepReport, BenchError> {
-    let (_, plan0) = case::load(case, set)?;
-    let Some(f) = &plan0.fluid else {
-        return Err(BenchError::NoFluid {
-            case: case.to_path_buf(),
-        });
-    };
-    let base = f.config.grid.cells;
+    let plan0 = fluid_case_plan(case, set)?;
+    let base = plan0.fluid.as_ref().expect("checked").config.grid.cells;
     let threads = &threads[..threads.len().min(1)];
     let mut rows = Vec::new();
     let mut failures = Vec::new();

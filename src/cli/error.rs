@@ -128,7 +128,7 @@ impl CliError {
                 CompareError::Run { source, .. } => run_exit_code(source),
                 CompareError::Write { .. } => 1,
             },
-            CliError::FluidBench { .. } => 1,
+            CliError::FluidBench { source, .. } => source.exit_code(),
             CliError::Interrupted { .. } => crate::engine::interrupt::SECOND_SIGNAL_EXIT,
             CliError::Bench { source, .. } => source.exit_code(),
             CliError::Study { source, .. } => source.exit_code(),

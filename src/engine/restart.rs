@@ -103,12 +103,7 @@ fn parts(plan: &Plan) -> Vec<(&'static str, &'static str, String)> {
 }
 
 fn fnv1a(text: &str) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in text.bytes() {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(0x0100_0000_01b3);
-    }
-    format!("{h:016x}")
+    crate::output::checkpoint::fnv1a_hex(text.as_bytes())
 }
 
 /// The intervals of the planned run (CFD steps with a fluid, DEM steps without) and the

@@ -208,9 +208,8 @@ pub fn stop_at(plan: &Plan, opts: &RunOptions, total: u64) -> u64 {
 
 /// The fluid side of a scene with a fluid ([`check`]ed): the native solver or OpenFOAM on
 /// the scene's box grid, or OpenFOAM on the case's own mesh (`fluid.openfoam_case`, sized to
-/// locate `particles` points per exchange).
-/// The fluid side of `opts.fluid`; OpenFOAM started from the fields of `openfoam_resume`
-/// ([`resumes`]) when given.
+/// locate `particles` points per exchange); OpenFOAM started from the fields of
+/// `openfoam_resume` ([`resumes`]) when given.
 pub fn build_fluid(
     plan: &Plan,
     opts: &RunOptions,

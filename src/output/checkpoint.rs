@@ -39,6 +39,18 @@ pub const FORMAT_VERSION: u32 = 3;
 const HEADER_LEN: usize = 8 + 4 + 8;
 const CHECKSUM_LEN: usize = 4;
 
+/// FNV-1a 64 of `bytes`, as 16 hex digits: the identity of what a checkpoint names and
+/// does not hold itself (the plan's parts, an external side's restart files). Not the
+/// file's own checksum, which is CRC-32 (module doc).
+pub fn fnv1a_hex(bytes: &[u8]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        h ^= u64::from(*b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
 /// Flattens 3-vectors to `x0 y0 z0 x1 y1 z1 ...`.
 pub fn flatten_vec3(vectors: &[Vec3]) -> Vec<f64> {
     vectors.iter().flatten().copied().collect()

@@ -22,15 +22,7 @@ pub struct Resume {
     pub atoms: usize,
 }
 
-/// FNV-1a 64 of a file's bytes, as hex.
-pub(super) fn file_hash(bytes: &[u8]) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in bytes {
-        h ^= u64::from(*b);
-        h = h.wrapping_mul(0x0100_0000_01b3);
-    }
-    format!("{h:016x}")
-}
+pub(super) use crate::output::checkpoint::fnv1a_hex as file_hash;
 
 impl Resume {
     /// The restart named by the checkpoint `cp` read from `checkpoint` (its file in the same

@@ -24,15 +24,7 @@ pub struct OpenFoamResume {
     pub time_name: String,
 }
 
-/// FNV-1a 64 of bytes, as hex.
-fn hash(bytes: &[u8]) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in bytes {
-        h ^= u64::from(*b);
-        h = h.wrapping_mul(0x0100_0000_01b3);
-    }
-    format!("{h:016x}")
-}
+use crate::output::checkpoint::fnv1a_hex as hash;
 
 /// The files under `dir` (relative paths, sorted) with their sizes and hashes.
 fn file_list(dir: &Path) -> Result<serde_json::Map<String, serde_json::Value>, OpenFoamError> {
@@ -142,7 +134,7 @@ pub(super) fn copy_fields(
         }
     }
     let tol = 1e-9 * time.abs().max(1e-12);
-    let Some((d, name)) = best.filter(|(d, _)| *d <= tol) else {
+    let Some((_, name)) = best.filter(|(d, _)| *d <= tol) else {
         return Err(OpenFoamError::io(
             case_dir,
             std::io::Error::other(format!(
@@ -151,7 +143,6 @@ pub(super) fn copy_fields(
             )),
         ));
     };
-    let _ = d;
     let written = case_dir.join(&name);
     let dest = out.join(RESTART_DIR);
     let tmp = out.join(format!("{RESTART_DIR}.{}.tmp", std::process::id()));

@@ -125,7 +125,7 @@ impl<'a> Run<'a> {
         let (fluid, series, pvd, total) = match &plan.fluid {
             Some(fplan) => {
                 let particles = dem.as_ref().map_or(0, |d| d.side().state().len());
-                let side = sides::build_fluid(plan, opts, particles, openfoam_resume.clone())?;
+                let side = sides::build_fluid(plan, opts, particles, openfoam_resume)?;
                 let coupler = plan.coupling.as_ref().map(|c| {
                     Coupler::new(
                         c.clone(),
