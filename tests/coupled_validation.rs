@@ -243,6 +243,51 @@ fn ergun_pressure_drop_exact_when_the_bed_surface_lies_on_a_face() {
     }
 }
 
+#[test]
+fn ergun_pressure_drop_with_the_profile_when_the_bed_surface_lies_inside_a_cell() {
+    // The bed's top inside a cell (the lattice's layers on the faces below it, so that only
+    // the surface cell differs from the face case above): cells of 3 mm and 5 mm with the
+    // top layer 1 mm into its cell, and of 6 mm with four layers in it. The cells' void
+    // fraction gives that cell's particles a loose suspension's drag (-5.8 %, -6.1 % and
+    // -18.5 % at U = 0.01 m/s); `drag_void_fraction = "profile"` (docs/models.md, "The
+    // bed's surface") reads the cell's solid as a slab twice its centroid high, which for
+    // a layer of spheres resting on a face is the layer: exact in the model, so the 0.2 %
+    // of the face case. With four layers (16 shares) the spread, scaled by N / (N - 1) =
+    // 16 / 15 as for random positions, makes the slab 1.9 % taller than the layers, the
+    // surface cell's packing 0.486 for 0.476 and the bed's pressure drop 1.9 % low
+    // (measured -1.9 % at U = 0.01 m/s): 2.5 %.
+    let divided = "coupling.void_fraction=\"divided\"";
+    let profile = "coupling.drag_void_fraction=\"profile\"";
+    for u in [0.002, 0.01, 0.02] {
+        for (nz, tolerance) in [(10, 0.002), (6, 0.002), (5, 0.025)] {
+            let e = ergun_error(u, nz, &[divided, profile]);
+            assert!(
+                e.abs() < tolerance,
+                "U = {u}, {nz} cells: {:+.3} %",
+                100.0 * e
+            );
+        }
+    }
+}
+
+#[test]
+fn fluidization_curve_on_coarse_cells_with_the_profile_gives_ergun_minimum_fluidization() {
+    // The 2 mm beads (432, bed about 21 mm) on cells of 8 mm (2.6 over the bed) and 6 mm
+    // (3.7 over it, 2 x 2 across): with the cells' void fraction U_mf comes out +9.2 % at
+    // 8 mm (the bed's top cell half empty); with the profile -1.0 % and -0.9 %. Tolerance
+    // as for the finer cells (assert_ergun_minimum_fluidization).
+    for cells in ["[3,3,10]", "[2,2,14]"] {
+        let c = fluidization_curve(&[
+            "particles.0.diameter=0.002".to_string(),
+            "particles.0.count=432".to_string(),
+            "fluid.boundaries.z_min.function.to=1.2".to_string(),
+            format!("fluid.cells={cells}"),
+            "coupling.drag_void_fraction=\"profile\"".to_string(),
+        ]);
+        assert_ergun_minimum_fluidization(&c);
+    }
+}
+
 // ---------------------------------------------------------------------------------------
 // Fluidized bed
 

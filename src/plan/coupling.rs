@@ -110,7 +110,7 @@ pub fn coupling_plan(
         ),
     });
     let neighbourhood_width = match c.drag_void_fraction {
-        DragVoidFraction::Cell => 0.0,
+        DragVoidFraction::Cell | DragVoidFraction::Profile => 0.0,
         DragVoidFraction::Neighbourhood => neighbourhood_width(scene, &c, d_max)?,
     };
     for force in &c.forces {

@@ -107,14 +107,18 @@ impl Plan {
                 c.exchange,
                 c.two_way
             );
-            if c.drag_void_fraction
-                == crate::coupling::void_fraction::DragVoidFraction::Neighbourhood
-            {
-                let _ = writeln!(
-                    s,
-                    "drag void fraction: neighbourhood, tent kernel of half-width {:.3e} m around each particle (the cells' void fraction stays the fluid's)",
-                    c.neighbourhood_width
-                );
+            match c.drag_void_fraction {
+                crate::coupling::void_fraction::DragVoidFraction::Cell => {}
+                crate::coupling::void_fraction::DragVoidFraction::Neighbourhood => {
+                    let _ = writeln!(
+                        s,
+                        "drag void fraction: neighbourhood, tent kernel of half-width {:.3e} m around each particle (the cells' void fraction stays the fluid's)",
+                        c.neighbourhood_width
+                    );
+                }
+                crate::coupling::void_fraction::DragVoidFraction::Profile => {
+                    s.push_str("drag void fraction: profile, each cell's solid as a uniform slab as high as its spread along gravity (the cells' void fraction stays the fluid's)\n");
+                }
             }
         }
         s.push_str(&crate::bodies::report(

@@ -17,12 +17,14 @@
 //! Rooms: [`model`] (the models by name and with their parameters), [`spread`] (the kernels),
 //! [`clamp`] (void fraction from solid volume, closed cells), [`smoothing`] (diffusion),
 //! [`mesh`] (the centre model on an unstructured mesh's cells), [`neighbourhood`] (the void
-//! fraction a particle's drag sees from its own neighbourhood, `coupling.drag_void_fraction`).
+//! fraction a particle's drag sees from its own neighbourhood, `coupling.drag_void_fraction`),
+//! [`profile`] (the same from its cell's solid resolved along gravity).
 
 pub mod clamp;
 pub mod mesh;
 pub mod model;
 pub mod neighbourhood;
+pub mod profile;
 pub mod smoothing;
 pub mod spread;
 

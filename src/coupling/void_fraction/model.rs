@@ -33,6 +33,10 @@ named_enum!(
         /// ([`crate::coupling::void_fraction::neighbourhood`]), the fluid's velocity taken to
         /// the local packing.
         Neighbourhood => "neighbourhood",
+        /// The cell's solid resolved along gravity: a uniform slab as high as its spread
+        /// ([`crate::coupling::void_fraction::profile`]), the fluid's velocity taken to that
+        /// packing.
+        Profile => "profile",
     }
 );
 

@@ -52,7 +52,7 @@ use std::time::Instant;
 
 use derived::DerivedFields;
 use history::VirtualMassHistory;
-use neighbourhood::NeighbourhoodDrag;
+use neighbourhood::{split_local_drag, NeighbourhoodDrag};
 
 /// What the coupling lost or clamped so far (reported, never silent).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -159,7 +159,7 @@ pub const COUPLING_STAGES: [&str; 5] = [
 
 /// The models that need the box grid (a mesh's cells have no neighbours to spread to,
 /// interpolate between or difference over).
-const NEEDS_THE_GRID: &str =
+pub(super) const NEEDS_THE_GRID: &str =
     "needs fluidize's box grid (the scene's checks refuse it on an OpenFOAM case's own mesh)";
 
 impl Coupler {
@@ -267,14 +267,7 @@ impl Coupler {
             let kept = (frozen && self.restored).then_some(self.losses);
             self.restored = false;
             self.update_void_fraction(&*fluid, s, located);
-            if self.plan.drag_void_fraction == DragVoidFraction::Neighbourhood {
-                self.neighbourhood.update(
-                    fluid.grid().expect(NEEDS_THE_GRID),
-                    s,
-                    self.plan.neighbourhood_width,
-                    self.plan.min_void_fraction,
-                );
-            }
+            self.update_local_void_fraction(fluid.grid(), s);
             if let Some(losses) = kept {
                 self.losses = losses;
             }
@@ -474,7 +467,7 @@ impl Coupler {
                     self.eps_p[i].clamp(self.plan.min_void_fraction, 1.0),
                     self.uf[i],
                 ),
-                DragVoidFraction::Neighbourhood => (
+                DragVoidFraction::Neighbourhood | DragVoidFraction::Profile => (
                     self.neighbourhood.eps[i],
                     self.neighbourhood
                         .seen_velocity(i, self.uf[i], self.eps_p[i]),
@@ -492,15 +485,27 @@ impl Coupler {
                     viscosity: self.viscosity,
                 },
             );
+            // The implicit coefficient and the explicit rest of the drag K (u_seen - v).
+            let rest = match self.plan.drag_void_fraction {
+                DragVoidFraction::Cell => [0.0; 3],
+                kind => {
+                    let (k, rest) = split_local_drag(
+                        kind,
+                        self.k_p[i],
+                        u_seen,
+                        self.uf[i],
+                        s.velocity[i],
+                        self.eps_p[i] / eps,
+                    );
+                    self.k_p[i] = k;
+                    rest
+                }
+            };
             let volume = forces::sphere_volume(d);
             let mut other = [0.0; 3];
             let mut sent_back = [0.0; 3];
-            if self.plan.drag_void_fraction == DragVoidFraction::Neighbourhood {
-                // The drag beyond its implicit part K (u_c - v): explicit on both sides.
-                let rest = vec3::scale(vec3::sub(u_seen, self.uf[i]), self.k_p[i]);
-                vec3::add_assign(&mut other, rest);
-                vec3::add_assign(&mut sent_back, rest);
-            }
+            vec3::add_assign(&mut other, rest);
+            vec3::add_assign(&mut sent_back, rest);
             if needs.pressure_gradient {
                 vec3::add_assign(
                     &mut other,

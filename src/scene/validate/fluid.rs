@@ -4,8 +4,8 @@
 //! that need no structured grid.
 
 use crate::scene::fluid::{
-    BoundarySpec, DragVoidFraction, InterpolationMethod, SolidRegion, TimeFunctionSpec,
-    VoidFractionModel,
+    BoundarySpec, CouplingSpec, DragVoidFraction, InterpolationMethod, SolidRegion,
+    TimeFunctionSpec, VoidFractionModel,
 };
 use crate::scene::names::FluidForceName;
 use crate::scene::validate::checker::{number, quoted, Check, Checker, Rule, AXES};
@@ -268,7 +268,7 @@ pub fn openfoam_case(c: &Checker, scene: &Scene) -> Check {
         return Err(c.fail(
             "coupling.drag_void_fraction",
             quoted(k.drag_void_fraction.name()),
-            "the neighbourhood kernel works in fluidize's box; with fluid.openfoam_case use \"cell\"",
+            "the neighbourhood kernel and the profile work on fluidize's box grid; with fluid.openfoam_case use \"cell\"",
         ));
     }
     if k.smoothing_length != 0.0 {
@@ -337,7 +337,10 @@ pub fn coupling_section(c: &Checker, scene: &Scene) -> Check {
                 format!("{why}; this scene has fluid.solid regions: use \"cell\""),
             ));
         }
-    } else if k.neighbourhood_width.is_some() {
+    } else if k.drag_void_fraction == DragVoidFraction::Profile {
+        profile_needs(c, scene, k)?;
+    }
+    if k.drag_void_fraction != DragVoidFraction::Neighbourhood && k.neighbourhood_width.is_some() {
         return Err(c.fail(
             "coupling.neighbourhood_width",
             number(k.neighbourhood_width.unwrap_or(f64::NAN)),
@@ -380,6 +383,47 @@ pub fn coupling_section(c: &Checker, scene: &Scene) -> Check {
                 "the coupling interval is a whole number of DEM steps per CFD step (1, 2, 3, ...) or \"auto\"",
             ));
         }
+    }
+    Ok(())
+}
+
+/// `coupling.drag_void_fraction = "profile"` resolves each cell's solid along gravity from
+/// where its particles' volumes lie: it needs gravity, shares placed where the particles
+/// are (`centre`, `divided`), no smoothing (which moves solid away from its particles) and
+/// no [[bodies]] (spread by their own model).
+fn profile_needs(c: &Checker, scene: &Scene, k: &CouplingSpec) -> Check {
+    let value = quoted(k.drag_void_fraction.name());
+    let why = "the profile resolves each cell's solid along gravity from where its particles' volumes lie";
+    if scene.scene.gravity.iter().all(|g| *g == 0.0) {
+        return Err(c.fail(
+            "coupling.drag_void_fraction",
+            value,
+            format!("{why}: it needs scene.gravity, which is zero here; use \"cell\""),
+        ));
+    }
+    if !matches!(
+        k.void_fraction,
+        VoidFractionModel::Centre | VoidFractionModel::Divided
+    ) {
+        return Err(c.fail(
+            "coupling.void_fraction",
+            quoted(k.void_fraction.name()),
+            format!("{why}: with drag_void_fraction = \"profile\" use \"centre\" or \"divided\", which put each share where the particle is"),
+        ));
+    }
+    if k.smoothing_length != 0.0 {
+        return Err(c.fail(
+            "coupling.smoothing_length",
+            number(k.smoothing_length),
+            format!("{why}, and smoothing moves the solid away from them: with drag_void_fraction = \"profile\" it must be 0"),
+        ));
+    }
+    if !scene.bodies.is_empty() {
+        return Err(c.fail(
+            "coupling.drag_void_fraction",
+            value,
+            format!("{why}; this scene has [[bodies]], spread by their own model: use \"cell\""),
+        ));
     }
     Ok(())
 }
