@@ -285,6 +285,14 @@ fn fluidization_curve_on_coarse_cells_with_the_profile_gives_ergun_minimum_fluid
             "coupling.drag_void_fraction=\"profile\"".to_string(),
         ]);
         assert_ergun_minimum_fluidization(&c);
+        // Through the packed branch and the fluidized (slugging) plateau the particles'
+        // volume and the momentum exchange balance to round-off, as with the cells' void
+        // fraction (the slab's drag is handed over whole: docs/models.md).
+        let (volume, exchange) = c.imbalances;
+        assert!(
+            volume < 1e-12 && exchange < 1e-12,
+            "imbalances: volume {volume:e}, exchange {exchange:e}"
+        );
     }
 }
 
@@ -442,6 +450,8 @@ struct Curve {
     packed_samples: usize,
     plateau_mean: f64,
     plateau_samples: usize,
+    /// The run's largest relative volume and exchange imbalances (`checks`).
+    imbalances: (f64, f64),
 }
 
 fn fluidization_curve(overrides: &[String]) -> Curve {
@@ -520,6 +530,10 @@ fn fluidization_curve(overrides: &[String]) -> Curve {
         packed_samples: packed.len(),
         plateau_mean: plateau.iter().sum::<f64>() / plateau.len() as f64,
         plateau_samples: plateau.len(),
+        imbalances: (
+            s.checks.volume_imbalance_max,
+            s.checks.exchange_imbalance_max,
+        ),
     };
     eprintln!(
         "fluidization curve {overrides:?}: packed branch dp = {a:.2} U + {b:.2} U^2 ({} samples, worst residual {:.2} % of W, eps {:.4}), W = {w:.2} Pa",
