@@ -117,7 +117,7 @@ impl Plan {
                     );
                 }
                 crate::coupling::void_fraction::DragVoidFraction::Profile => {
-                    s.push_str("drag void fraction: profile, each cell's solid as a uniform slab as high as its spread along gravity (the cells' void fraction stays the fluid's)\n");
+                    s.push_str("drag void fraction: profile, each cell's solid read as a slab along gravity (twice its centroid high, no thinner than its spread, no denser than the neighbour it lies on; the cells' void fraction stays the fluid's)\n");
                 }
             }
         }
