@@ -1,7 +1,9 @@
 //! The void fraction a particle's drag sees from its cell's solid resolved along gravity
 //! (`coupling.drag_void_fraction = "profile"`): the cell's solid is taken as a uniform slab
-//! across the cell, as high as the solid's own spread along gravity says, and the particles
-//! in it see that slab's packing instead of the cell's average.
+//! across the cell, as high as its centroid and its spread along gravity say, and the
+//! particles in it see that slab's packing instead of the cell's average. The drag at that
+//! packing and how it is handed to the fluid are the coupler's
+//! (`src/engine/coupler/neighbourhood.rs`).
 //!
 //! Why: a cell that a bed's surface cuts averages the packed part below the surface with the
 //! empty part above, and its particles get a loose suspension's drag; with 3-10 cells over a
