@@ -8,8 +8,9 @@
 //! Why: a cell that a bed's surface cuts averages the packed part below the surface with the
 //! empty part above, and its particles get a loose suspension's drag; with 3-10 cells over a
 //! bed's height, as real CFD-DEM beds have, the packed bed's pressure drop comes out several
-//! per cent to 20 % below Ergun's (docs/models.md, "The bed's surface"). The same holds for a
-//! packed layer that straddles a face: each cell sees it spread over the whole cell.
+//! per cent to 20 % below Ergun's (docs/models.md, "The bed's surface"). A packed layer that
+//! straddles a face is not cured by it (each half is no denser than the other half beside
+//! it): that is the `neighbourhood` kernel's case.
 //!
 //! How, per cell c of height dz along the gravity axis: each share V_pc = w_pc V_p a
 //! particle's void-fraction model put in c is taken with the particle's own volume profile
