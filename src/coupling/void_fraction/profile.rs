@@ -124,22 +124,17 @@ pub fn profile_void_fraction_into(p: &ProfileInput, sums: &mut Vec<Sums>, out: &
             s[4] += v * v;
         }
     }
-    // The slab packing per cell, in a second pass (the anchoring reads the neighbours'
-    // void fractions), then kept in the sums' first entry.
-    let slab: Vec<f64> = (0..g.len())
-        .map(|c| {
-            let eps_c = p.cell_void_fraction[c];
-            let whole = p.open.is_empty() || p.open[c] >= 1.0;
-            let s = &sums[c];
-            if !(whole && s[0] > 0.0) {
-                return eps_c;
-            }
+    // The slab packing per cell, kept in the sums' first entry (a cell's slab reads its own
+    // sums and its neighbours' void fractions, not their sums: one pass, in place).
+    for (c, s) in sums.iter_mut().enumerate() {
+        let eps_c = p.cell_void_fraction[c];
+        let whole = p.open.is_empty() || p.open[c] >= 1.0;
+        s[0] = if whole && s[0] > 0.0 {
             let height = slab_height(s, dz).max(anchored_height(p, c, s, dz));
             (1.0 - (1.0 - eps_c) * dz / height).max(p.min_void_fraction)
-        })
-        .collect();
-    for (s, e) in sums.iter_mut().zip(slab) {
-        s[0] = e;
+        } else {
+            eps_c
+        };
     }
     out.clear();
     out.extend((0..n).map(|i| {

@@ -93,10 +93,15 @@ impl Coupler {
 /// from the law's coefficient `k` at that void fraction, the velocity it sees, the cells'
 /// velocity `u_cell` at the particle, its own velocity `v` and q = eps_c / eps_i.
 /// - `neighbourhood`: K (u_c - v) plus K (u_seen - u_c): q stays near 1, the rest is small.
-/// - `profile`: the slab's drag as the cell's equations split it, times
-///   [`profile_drag_share`], handed over as K q (u_c - v), implicit in the fluid's velocity
-///   (the slab's coefficient can be several times the cell's, and an explicit share of it
-///   drove the README's bubbling bed unstable), plus K (q - 1) v (u_seen = q u_c).
+/// - `profile`: the slab's drag times q, its share under the cells' equations: the fluid's
+///   pressure term is eps_c grad p over the whole cell, so a steady cell's pressure drop is
+///   its particles' drag over eps_c, and their support (drag plus their share 1 - eps_c of
+///   the gradient) the same; in the slab of packing eps_s both are the slab's drag over
+///   eps_s, and the factor eps_c / eps_s makes both the slab's (the split between drag and
+///   pressure force stays the cell's; docs/models.md, "The bed's surface"). Handed over as
+///   K q (u_c - v), implicit in the fluid's velocity (the slab's coefficient can be several
+///   times the cell's, and an explicit share of it drove the README's bubbling bed
+///   unstable), plus K (q - 1) v (u_seen = q u_c).
 pub(super) fn split_local_drag(
     kind: DragVoidFraction,
     k: f64,
@@ -109,21 +114,10 @@ pub(super) fn split_local_drag(
         DragVoidFraction::Cell => (k, [0.0; 3]),
         DragVoidFraction::Neighbourhood => (k, vec3::scale(vec3::sub(u_seen, u_cell), k)),
         DragVoidFraction::Profile => {
-            let k = k * profile_drag_share(q);
+            let k = k * q;
             (k * q, vec3::scale(v, k * (q - 1.0)))
         }
     }
-}
-
-/// The share of a slab's drag the particles of a cell take under the cells' equations
-/// (`coupling.drag_void_fraction = "profile"`), q = eps_c / eps_s. The fluid's pressure term
-/// is eps_c grad p over the whole cell, so a steady cell's pressure drop is its particles'
-/// drag over eps_c, and their support (drag plus their share 1 - eps_c of the gradient) the
-/// same; in the slab of packing eps_s both are the slab's drag over eps_s. Scaling the drag
-/// by eps_c / eps_s makes both the slab's; the split between drag and pressure force stays
-/// the cell's (docs/models.md, "The bed's surface").
-fn profile_drag_share(q: f64) -> f64 {
-    q
 }
 
 /// The axis gravity acts along most (the `profile` drag void fraction resolves the cells'
