@@ -4,6 +4,7 @@
 //! coupling exchange with LIGGGHTS in-process and through files. Writes `bench.json`.
 
 use crate::bench::error::BenchError;
+use crate::bench::memory::PeakMemory;
 use crate::case::{self, CaseError};
 use crate::engine::{self, RunOptions};
 use crate::plan::Plan;
@@ -24,6 +25,10 @@ pub struct BenchRow {
     pub particle_steps_per_s: f64,
     /// Seconds per stage.
     pub breakdown_s: BTreeMap<String, f64>,
+    /// Memory per particle, bytes: native, the growth of the process's peak resident set
+    /// over the run ([`crate::bench::memory`]); LIGGGHTS, its own count of its arrays
+    /// (`Memory usage per processor`). None where it could not be read.
+    pub memory_bytes_per_particle: Option<f64>,
 }
 
 /// The whole benchmark report.
@@ -76,7 +81,9 @@ pub fn run(
             quiet: false,
             ..Default::default()
         };
+        let watch = PeakMemory::start();
         let summary = engine::run(&plan, &opts)?;
+        let grown = watch.and_then(|w| w.growth());
         let loop_time: f64 = summary.timing_s.values().sum();
         rows.push(BenchRow {
             side: "native".into(),
@@ -87,6 +94,7 @@ pub fn run(
             particle_steps_per_s: plan.initial.len() as f64 * summary.steps.particles as f64
                 / loop_time,
             breakdown_s: summary.timing_s.clone(),
+            memory_bytes_per_particle: grown.map(|b| b as f64 / plan.initial.len().max(1) as f64),
         });
         base_plan.get_or_insert(plan);
     }

@@ -39,6 +39,9 @@ pub enum BenchError {
         case: PathBuf,
         openfoam_case: PathBuf,
     },
+    /// The particle sweep cannot scale this scene (or its step count). Exit code 2.
+    #[error("{}: --particles-sweep: {reason}", case.display())]
+    Sweep { case: PathBuf, reason: String },
     /// The handshake through shmEcho.
     #[error(transparent)]
     OpenFoam(#[from] OpenFoamError),
@@ -69,7 +72,8 @@ impl BenchError {
             BenchError::LiggghtsChoice(_)
             | BenchError::Case(_)
             | BenchError::NoFluid { .. }
-            | BenchError::OwnMesh { .. } => 2,
+            | BenchError::OwnMesh { .. }
+            | BenchError::Sweep { .. } => 2,
             _ => 1,
         }
     }

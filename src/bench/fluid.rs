@@ -9,6 +9,7 @@
 
 use crate::backends::openfoam::bench::handshake_seconds;
 use crate::bench::error::BenchError;
+use crate::bench::memory::PeakMemory;
 use crate::case;
 use crate::engine::{self, FluidBackend, RunOptions};
 use serde::Serialize;
@@ -38,6 +39,10 @@ pub struct FluidBenchRow {
     pub pressure_iterations_per_step: f64,
     /// The native side's pressure preconditioner (`mic` or `multigrid`); empty for OpenFOAM.
     pub pressure_preconditioner: String,
+    /// Native: the growth of the process's peak resident set over the run per cell, bytes
+    /// (the scene's particles included; [`crate::bench::memory`]). None for OpenFOAM (its
+    /// own process) and where it could not be read.
+    pub memory_bytes_per_cell: Option<f64>,
 }
 
 /// The fluid benchmark.
@@ -156,7 +161,9 @@ pub fn run(
             fluid: side,
             ..Default::default()
         };
+        let watch = PeakMemory::start().filter(|_| side == FluidBackend::Native);
         let s = engine::run(&plan, &opts)?;
+        let grown = watch.and_then(|w| w.growth());
         let steps = s.steps.fluid.max(1);
         let fluid_s: f64 = s
             .timing_s
@@ -187,6 +194,7 @@ pub fn run(
                 }
                 _ => String::new(),
             },
+            memory_bytes_per_cell: grown.map(|b| b as f64 / cells as f64),
         });
     }
     let native = &rows[0];
@@ -382,6 +390,7 @@ mod sweep_tests {
             cell_steps_per_s: rate,
             pressure_iterations_per_step: 8.0,
             pressure_preconditioner: String::new(),
+            memory_bytes_per_cell: None,
         };
         let report = FluidSweepReport {
             case: "bed".into(),

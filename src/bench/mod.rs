@@ -1,11 +1,15 @@
 //! `fluidize bench`: what the sides cost. [`dem`]: DEM throughput, native beside LIGGGHTS,
-//! and the cost of one coupling exchange with LIGGGHTS; [`fluid`]: the fluid sides, native
-//! against OpenFOAM per fluid step, and the exchange overhead per coupling step. Each run
+//! and the cost of one coupling exchange with LIGGGHTS; [`dem_sweep`]: the DEM's cost curve
+//! over particle counts; [`fluid`]: the fluid sides, native against OpenFOAM per fluid step,
+//! the exchange overhead per coupling step and the cost curve over grids; [`memory`]: what
+//! a run holds. Each run
 //! writes its JSON report and returns it; the command line prints the tables.
 
 pub mod dem;
+pub mod dem_sweep;
 pub mod error;
 pub mod fluid;
+pub mod memory;
 
 pub use dem::{BenchReport, BenchRow, EXCHANGE_BENCH};
 pub use error::BenchError;

@@ -1,7 +1,7 @@
 //! `fluidize bench [CASE]`: the DEM benchmark and, with `--fluid-case`, the fluid one;
 //! their tables on stdout.
 
-use crate::bench::{dem, fluid, BenchReport, FluidBenchReport};
+use crate::bench::{dem, dem_sweep, fluid, BenchReport, FluidBenchReport};
 use crate::cli::error::CliError;
 use clap::Args;
 use std::path::PathBuf;
@@ -39,6 +39,14 @@ pub struct BenchArgs {
     /// 1e6 cells (bench_fluid_sweep.json and a log-log bench_fluid_sweep.svg).
     #[arg(long, requires = "fluid_case")]
     cells_sweep: bool,
+    /// The DEM's cost curve: the case's particles scaled to about 1e3, 1e4, 1e5 and 2e5 (the
+    /// box stretched with them), native at the first --threads count beside LIGGGHTS
+    /// (bench_dem_sweep.json and a log-log bench_dem_sweep.svg).
+    #[arg(long, conflicts_with = "no_dem")]
+    particles_sweep: bool,
+    /// With --particles-sweep: DEM steps each size runs.
+    #[arg(long, default_value_t = dem_sweep::SWEEP_STEPS, requires = "particles_sweep")]
+    sweep_steps: u64,
     /// With --cells-sweep: OpenFOAM runs the grids up to this many cells.
     #[arg(long, default_value_t = fluid::SWEEP_OPENFOAM_MAX_CELLS, requires = "cells_sweep")]
     sweep_openfoam_max_cells: usize,
@@ -50,7 +58,21 @@ pub fn bench(args: BenchArgs) -> Result<(), CliError> {
         .out
         .unwrap_or_else(|| PathBuf::from("out").join("bench"));
     crate::cli::out_dir::prepare("--out", &out)?;
-    if !args.no_dem {
+    if args.particles_sweep {
+        let report = dem_sweep::sweep(
+            &args.case,
+            &args.set,
+            &args.threads,
+            &args.liggghts,
+            args.sweep_steps,
+            &out,
+        )
+        .map_err(|source| CliError::Bench {
+            case: args.case.clone(),
+            source: Box::new(source),
+        })?;
+        print_dem_sweep_report(&report);
+    } else if !args.no_dem {
         let report = dem::run(&args.case, &args.set, &args.threads, &args.liggghts, &out).map_err(
             |source| CliError::Bench {
                 case: args.case.clone(),
@@ -95,18 +117,26 @@ pub fn bench(args: BenchArgs) -> Result<(), CliError> {
 fn print_dem_report(r: &BenchReport) {
     println!("benchmark `{}`", r.case);
     println!(
-        "{:<10} {:>7} {:>10} {:>8} {:>12} {:>16}",
-        "side", "threads", "particles", "steps", "loop time s", "particle-steps/s"
+        "{:<10} {:>7} {:>10} {:>8} {:>12} {:>16} {:>14}",
+        "side",
+        "threads",
+        "particles",
+        "steps",
+        "loop time s",
+        "particle-steps/s",
+        "bytes/particle"
     );
     for row in &r.rows {
         println!(
-            "{:<10} {:>7} {:>10} {:>8} {:>12.2} {:>16.4e}",
+            "{:<10} {:>7} {:>10} {:>8} {:>12.2} {:>16.4e} {:>14}",
             row.side,
             row.threads,
             row.particles,
             row.steps,
             row.loop_time_s,
-            row.particle_steps_per_s
+            row.particle_steps_per_s,
+            row.memory_bytes_per_particle
+                .map_or("-".to_string(), |b| format!("{b:.0}"))
         );
     }
     for row in &r.rows {
@@ -158,21 +188,47 @@ fn print_dem_report(r: &BenchReport) {
     }
 }
 
+/// The DEM sweep's table: one row per side and size, with memory and the ratio.
+fn print_dem_sweep_report(r: &dem_sweep::DemSweepReport) {
+    println!("DEM cost curve `{}` ({} steps each)", r.case, r.steps);
+    println!(
+        "{:<10} {:>7} {:>10} {:>16} {:>14} {:>12}",
+        "side", "threads", "particles", "particle-steps/s", "bytes/particle", "native/ligg."
+    );
+    for size in &r.sizes {
+        for row in &size.report.rows {
+            let memory = row
+                .memory_bytes_per_particle
+                .map_or("-".to_string(), |b| format!("{b:.0}"));
+            let ratio = match row.side.as_str() {
+                "native" => format!("{:.2}", size.ratio_to_liggghts),
+                _ => String::new(),
+            };
+            println!(
+                "{:<10} {:>7} {:>10} {:>16.4e} {:>14} {:>12}",
+                row.side, row.threads, row.particles, row.particle_steps_per_s, memory, ratio
+            );
+        }
+    }
+}
+
 /// The sweep's table: one row per side and grid.
 fn print_sweep_report(r: &crate::bench::fluid::FluidSweepReport) {
     println!("fluid cost curve `{}`", r.case);
     println!(
-        "{:<10} {:>8} {:>14} {:>14} {:>18}",
-        "fluid", "cells", "fluid step s", "cell-steps/s", "pressure it./step"
+        "{:<10} {:>8} {:>14} {:>14} {:>18} {:>11}",
+        "fluid", "cells", "fluid step s", "cell-steps/s", "pressure it./step", "bytes/cell"
     );
     for row in &r.rows {
         println!(
-            "{:<10} {:>8} {:>14.4e} {:>14.4e} {:>18.1}",
+            "{:<10} {:>8} {:>14.4e} {:>14.4e} {:>18.1} {:>11}",
             row.side,
             row.cells,
             row.fluid_step_s,
             row.cell_steps_per_s,
-            row.pressure_iterations_per_step
+            row.pressure_iterations_per_step,
+            row.memory_bytes_per_cell
+                .map_or("-".to_string(), |b| format!("{b:.0}"))
         );
     }
     for (n, why) in &r.failures {

@@ -31,7 +31,8 @@ pub fn coupling_step_seconds(plan: &Plan, steps: u64) -> Option<f64> {
         fluid.cells(),
     )
     .with_bodies(&plan.bodies)
-    .with_open_fraction(&fplan.config.open_fraction);
+    .with_open_fraction(&fplan.config.open_fraction)
+    .with_threads(plan.dem.threads);
     let k = steps.min(fplan.steps).max(1);
     let t = Instant::now();
     for _ in 0..k {

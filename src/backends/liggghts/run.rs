@@ -39,6 +39,9 @@ pub struct LiggghtsRun {
     pub atoms: u64,
     /// The breakdown of the loop time, in the log's order.
     pub stages: Vec<StageTime>,
+    /// `Memory usage per processor = X Mbytes` before the last run: LIGGGHTS's own count of
+    /// the arrays it allocated (not the process's resident set), MiB; None without the line.
+    pub memory_mbytes: Option<f64>,
     /// Wall time of the whole child process (start-up and reading the data file
     /// included), measured by us, s.
     pub wall_time_s: f64,
@@ -234,12 +237,19 @@ pub fn parse_log(text: &str) -> Result<LiggghtsRun, String> {
             lines[at]
         ));
     }
+    let memory_mbytes = lines[..at]
+        .iter()
+        .rev()
+        .find_map(|l| l.strip_prefix("Memory usage per processor = "))
+        .and_then(|rest| rest.trim().strip_suffix("Mbytes"))
+        .and_then(|v| v.trim().parse().ok());
     Ok(LiggghtsRun {
         loop_time_s,
         procs,
         steps,
         atoms,
         stages,
+        memory_mbytes,
         wall_time_s: 0.0,
         log: PathBuf::new(),
     })
@@ -325,6 +335,7 @@ mod tests {
 
     /// The end of a real log: LIGGGHTS-PUBLIC 3.8.0 (Debian), bench_pour, 20,000 steps.
     const REAL_LOG: &str = "\
+Memory usage per processor = 12.9141 Mbytes
    18000    20000  3.0637436e-05 
    20000    20000  1.0283671e-05 
 Loop time of 92.27 on 1 procs for 20000 steps with 20000 atoms, finish time Sun Dec 13 03:32:12 2026
@@ -354,6 +365,7 @@ Dangerous builds = 0
         assert_eq!(run.stages[0].percent, 72.8127);
         assert_eq!(run.stage_seconds("Output"), Some(0.00088761));
         assert_eq!(run.stages[4].percent, 18.8245);
+        assert_eq!(run.memory_mbytes, Some(12.9141));
         let rate = run.particle_steps_per_second();
         assert!((rate - 4.0e8 / 92.27).abs() < 1e-6 * rate);
     }

@@ -35,8 +35,8 @@ pub use clamp::{
 pub use model::{DragVoidFraction, Spreading, VoidFractionModel};
 pub use smoothing::{smooth_diffusion, smooth_diffusion_transposed, SmoothingReport};
 pub use spread::{
-    spread_solid_volume, spread_solid_volume_into, SolidVolume, SpreadReport, DIVIDED_DIRECTIONS,
-    DIVIDED_POINTS, DIVIDED_SHELL_RADII,
+    spread_solid_volume, spread_solid_volume_into, spread_solid_volume_threaded, SolidVolume,
+    SpreadReport, DIVIDED_DIRECTIONS, DIVIDED_POINTS, DIVIDED_SHELL_RADII,
 };
 
 #[cfg(test)]

@@ -109,29 +109,80 @@ pub fn spread_solid_volume_into(
     out: &mut SolidVolume,
 ) {
     assert_eq!(positions.len(), radii.len());
+    out.particle_cells.clear();
+    for (x, &r) in positions.iter().zip(radii) {
+        spread_one(grid, spreading, *x, r, &mut out.particle_cells);
+    }
+    add_volumes(grid, radii, out);
+}
+
+/// Particles per piece of [`spread_solid_volume_threaded`].
+pub const SPREAD_PIECE: usize = 2048;
+
+/// As [`spread_solid_volume_into`], each particle's cells found on the current rayon pool's
+/// threads, in pieces of [`SPREAD_PIECE`] particles (`pieces` keeps their buffers); the
+/// pieces are joined and the volumes added after, in particle order, so the result is the
+/// sequential one to the last bit, whatever the thread count.
+pub fn spread_solid_volume_threaded(
+    grid: &Grid,
+    spreading: Spreading,
+    positions: &[Vec3],
+    radii: &[f64],
+    out: &mut SolidVolume,
+    pieces: &mut Vec<ParticleCells>,
+) {
+    use rayon::prelude::*;
+    assert_eq!(positions.len(), radii.len());
+    let n_pieces = positions.len().div_ceil(SPREAD_PIECE);
+    pieces.resize_with(n_pieces, ParticleCells::default);
+    pieces.par_iter_mut().enumerate().for_each(|(k, pc)| {
+        pc.clear();
+        let range = k * SPREAD_PIECE..((k + 1) * SPREAD_PIECE).min(positions.len());
+        for (x, &r) in positions[range.clone()].iter().zip(&radii[range]) {
+            spread_one(grid, spreading, *x, r, pc);
+        }
+    });
+    let all = &mut out.particle_cells;
+    all.clear();
+    for pc in pieces.iter() {
+        let base = all.cells.len();
+        all.offsets.extend(pc.offsets[1..].iter().map(|o| base + o));
+        all.cells.extend_from_slice(&pc.cells);
+        all.weights.extend_from_slice(&pc.weights);
+    }
+    add_volumes(grid, radii, out);
+}
+
+/// One particle's cells and weights by the model's kernel, appended to `pc` as its segment.
+#[inline]
+fn spread_one(grid: &Grid, spreading: Spreading, x: Vec3, r: f64, pc: &mut ParticleCells) {
+    let start = pc.cells.len();
+    match spreading {
+        Spreading::Centre => {
+            if let Some(c) = grid.locate(x) {
+                pc.cells.push(c);
+                pc.weights.push(1.0);
+            }
+        }
+        Spreading::Divided => spread_divided(grid, x, r, pc, start),
+        Spreading::BigParticle => spread_big_particle(grid, x, r, pc, start),
+        Spreading::Trilinear => spread_trilinear(grid, x, pc, start),
+        Spreading::Gaussian { sigma } => spread_gaussian(grid, x, sigma, pc, start),
+    }
+    pc.offsets.push(pc.cells.len());
+}
+
+/// The solid volume per cell from the particles' cells and weights, in particle order, and
+/// what fell outside the grid.
+fn add_volumes(grid: &Grid, radii: &[f64], out: &mut SolidVolume) {
     out.solid_volume.clear();
     out.solid_volume.resize(grid.len(), 0.0);
-    out.particle_cells.clear();
     out.report = SpreadReport::default();
-    let pc = &mut out.particle_cells;
-    for (x, &r) in positions.iter().zip(radii) {
-        let start = pc.cells.len();
-        match spreading {
-            Spreading::Centre => {
-                if let Some(c) = grid.locate(*x) {
-                    pc.cells.push(c);
-                    pc.weights.push(1.0);
-                }
-            }
-            Spreading::Divided => spread_divided(grid, *x, r, pc, start),
-            Spreading::BigParticle => spread_big_particle(grid, *x, r, pc, start),
-            Spreading::Trilinear => spread_trilinear(grid, *x, pc, start),
-            Spreading::Gaussian { sigma } => spread_gaussian(grid, *x, sigma, pc, start),
-        }
-        pc.offsets.push(pc.cells.len());
+    let pc = &out.particle_cells;
+    for (p, &r) in radii.iter().enumerate() {
         let volume = 4.0 / 3.0 * PI * r * r * r;
         let mut inside = 0.0;
-        for e in start..pc.cells.len() {
+        for e in pc.offsets[p]..pc.offsets[p + 1] {
             inside += pc.weights[e];
             out.solid_volume[pc.cells[e].0 as usize] += volume * pc.weights[e];
         }

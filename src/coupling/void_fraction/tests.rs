@@ -129,6 +129,34 @@ fn volume_is_conserved_for_every_model() {
     }
 }
 
+/// The threaded spreading gives the sequential result to the last bit, on two threads and
+/// with particles spanning several pieces.
+#[test]
+fn threaded_spreading_is_the_sequential_one_bit_for_bit() {
+    use crate::coupling::void_fraction::spread::SPREAD_PIECE;
+    let grid = Grid::new([0.0; 3], [1.0, 0.8, 0.6], [10, 8, 6], [true, false, false]);
+    let mut rng = Rng(11);
+    let n = 2 * SPREAD_PIECE + 37;
+    let positions: Vec<Vec3> = (0..n)
+        .map(|_| [1.2 * rng.next() - 0.1, 0.8 * rng.next(), 0.6 * rng.next()])
+        .collect();
+    let radii: Vec<f64> = (0..n).map(|_| 0.01 + 0.05 * rng.next()).collect();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    for s in all_spreadings(0.05) {
+        let sequential = spread_solid_volume(&grid, s, &positions, &radii);
+        let mut threaded = SolidVolume::default();
+        let mut pieces = Vec::new();
+        pool.install(|| {
+            spread_solid_volume_threaded(&grid, s, &positions, &radii, &mut threaded, &mut pieces)
+        });
+        assert_eq!(threaded, sequential, "{s:?}");
+        assert_eq!(pieces.len(), 3);
+    }
+}
+
 #[test]
 fn particles_inside_have_weights_summing_to_one() {
     let grid = Grid::new([0.0; 3], [1.0; 3], [10, 10, 10], [false; 3]);

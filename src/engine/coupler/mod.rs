@@ -120,6 +120,8 @@ pub struct Coupler {
     restored: bool,
     /// The large bodies' part of the step (scenes with `[[bodies]]` only).
     bodies: Option<BodyCoupler>,
+    /// The spreading's threads ([`Coupler::with_threads`]).
+    threads: spread::SpreadThreads,
 }
 
 /// The forces a scene lists, decided once from the plan (no name is matched per particle).
@@ -212,6 +214,7 @@ impl Coupler {
             first: true,
             restored: false,
             bodies: None,
+            threads: spread::SpreadThreads::default(),
         }
     }
 

@@ -1,19 +1,43 @@
 //! The coupling step's void-fraction stage: the particles' volume into the fluid's cells,
 //! by the scene's model on the box grid (bodies by their own model, closed cells emptied,
 //! optional smoothing), or whole into each particle's located cell on a mesh; with the
-//! volume balance and the losses kept.
+//! volume balance and the losses kept. On the run's threads the particles' cells are found
+//! in pieces at once ([`spread_solid_volume_threaded`]): the same bits as one thread.
 
+use crate::coupling::particle_cells::ParticleCells;
 use crate::coupling::void_fraction::mesh::centre_void_fraction_on_cells;
 use crate::coupling::void_fraction::{
     move_out_of_closed_cells, smooth_diffusion, spread_solid_volume_into,
-    void_fraction_in_open_cells_into,
+    spread_solid_volume_threaded, void_fraction_in_open_cells_into,
 };
 use crate::engine::coupler::Coupler;
 use crate::fluid::{FluidCells, FluidSide};
 use crate::grid::{CellIndex, Grid};
 use crate::particles::ParticleState;
 
+/// The spreading's own rayon pool (none for one thread) and its pieces' buffers.
+#[derive(Default)]
+pub(super) struct SpreadThreads {
+    pool: Option<rayon::ThreadPool>,
+    pieces: Vec<ParticleCells>,
+}
+
 impl Coupler {
+    /// Spreads on `threads` threads (the run's count, `dem.threads`). The result is the
+    /// same for any count, so a pool that cannot start leaves the spreading on the caller's
+    /// thread, slower and otherwise unchanged.
+    pub fn with_threads(mut self, threads: usize) -> Coupler {
+        self.threads.pool = (threads > 1)
+            .then(|| {
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .ok()
+            })
+            .flatten();
+        self
+    }
+
     /// The void fraction of the particles now (also the first call's "old" one). On a mesh,
     /// `located` holds each particle's cell.
     pub fn update_void_fraction<F: FluidSide + ?Sized>(
@@ -76,13 +100,16 @@ impl Coupler {
             }
             None => &s.radius,
         };
-        spread_solid_volume_into(
-            grid,
-            self.plan.spreading,
-            &s.position,
-            radii,
-            &mut self.solid,
-        );
+        let (solid, spreading) = (&mut self.solid, self.plan.spreading);
+        match &self.threads.pool {
+            Some(pool) => {
+                let pieces = &mut self.threads.pieces;
+                pool.install(|| {
+                    spread_solid_volume_threaded(grid, spreading, &s.position, radii, solid, pieces)
+                })
+            }
+            None => spread_solid_volume_into(grid, spreading, &s.position, radii, solid),
+        }
         let mut outside = self.solid.report.volume_outside;
         let closed = move_out_of_closed_cells(&self.open, radii, &mut self.solid);
         self.losses.volume_stranded += closed.volume_stranded;

@@ -136,6 +136,7 @@ impl<'a> Run<'a> {
                     )
                     .with_bodies(&plan.bodies)
                     .with_open_fraction(&fplan.config.open_fraction)
+                    .with_threads(plan.dem.threads)
                 });
                 let bed = BedStats::new(plan);
                 let cells = side.cells().len();

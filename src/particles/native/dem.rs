@@ -6,7 +6,7 @@
 use crate::particles::native::clump;
 use crate::particles::native::config::Config;
 use crate::particles::native::integrate::{
-    kick, kick_checked, kick_drift, kick_implicit, rotation_kick_on,
+    add_rows_on, kick, kick_checked, kick_drift, kick_implicit, rotation_kick_on,
 };
 use crate::particles::native::neighbour::{HistoryKinds, NeighbourList};
 use crate::particles::native::rigid_contact::RigidContacts;
@@ -18,7 +18,7 @@ use crate::particles::{
 use crate::plan::scene_plan::Plan;
 use crate::plan::walls::WallGeometry;
 use crate::scene::RollingModel;
-use crate::vec3::{self, Vec3};
+use crate::vec3::Vec3;
 use std::time::Instant;
 
 /// The native DEM side.
@@ -402,13 +402,9 @@ impl NativeDem {
             *t = self.clock.record(Stage::Walls, *t);
         }
         if let Some(f) = &self.fluid {
-            for (fi, fe) in self.force.iter_mut().zip(&f.explicit) {
-                vec3::add_assign(fi, *fe);
-            }
+            add_rows_on(&mut self.force, &f.explicit, self.pool.as_ref());
             if self.cfg.rotation {
-                for (ti, te) in self.torque.iter_mut().zip(&f.explicit_torque) {
-                    vec3::add_assign(ti, *te);
-                }
+                add_rows_on(&mut self.torque, &f.explicit_torque, self.pool.as_ref());
             }
             *t = self.clock.record(Stage::FluidForces, *t);
         }

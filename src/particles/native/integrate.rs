@@ -183,6 +183,27 @@ pub fn rotation_kick_on(
     }
 }
 
+/// `dst[i] += src[i]` over the rows both have (the fluid's explicit forces and torques onto
+/// the contact sums), on `pool`'s threads when given: element-wise, the same bits.
+pub fn add_rows_on(dst: &mut [Vec3], src: &[Vec3], pool: Option<&rayon::ThreadPool>) {
+    let n = dst.len().min(src.len());
+    let (dst, src) = (&mut dst[..n], &src[..n]);
+    let add = |d: &mut [Vec3], s: &[Vec3]| {
+        for (di, si) in d.iter_mut().zip(s) {
+            crate::vec3::add_assign(di, *si);
+        }
+    };
+    match pool {
+        Some(p) if n >= MIN_PARALLEL_ROWS => p.install(|| {
+            let c = piece(n, p);
+            dst.par_chunks_mut(c)
+                .zip(src.par_chunks(c))
+                .for_each(|(d, s)| add(d, s))
+        }),
+        _ => add(dst, src),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
