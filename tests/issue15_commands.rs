@@ -387,3 +387,31 @@ fn item_10_an_unstable_step_that_gains_energy_stops_with_a_diagnosis() {
         text(&o.stdout)
     );
 }
+
+#[test]
+fn the_particle_sweep_refuses_what_does_not_scale_with_the_box() {
+    let out = tempfile::tempdir().unwrap();
+    let (a, b) = (out.path().join("a"), out.path().join("b"));
+    refused(
+        &[
+            "bench",
+            "cases/fluidized_bed.toml",
+            "--particles-sweep",
+            "--out",
+            a.to_str().unwrap(),
+        ],
+        &["cases/fluidized_bed.toml", "--particles-sweep", "[fluid]"],
+    );
+    refused(
+        &[
+            "bench",
+            "cases/bench_pour.toml",
+            "--particles-sweep",
+            "--sweep-steps",
+            "0",
+            "--out",
+            b.to_str().unwrap(),
+        ],
+        &["--sweep-steps 0", "at least one step"],
+    );
+}
