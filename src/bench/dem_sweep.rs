@@ -9,7 +9,9 @@
 
 use crate::bench::dem::{self, BenchReport, BenchRow};
 use crate::bench::error::BenchError;
+use crate::bench::sweep_output::{write_sweep, SweepPlot};
 use crate::case::CaseError;
+use crate::output::plot::line::Series;
 use crate::scene::{self, Scene};
 use serde::Serialize;
 use std::path::Path;
@@ -139,13 +141,31 @@ pub fn sweep(
         threads: threads.first().copied().unwrap_or(plan0.dem.threads),
         sizes,
     };
-    std::fs::create_dir_all(out).map_err(BenchError::write(out))?;
-    let json = serde_json::to_string_pretty(&report).expect("plain data serialises");
-    let path = out.join(SWEEP_FILE);
-    std::fs::write(&path, json).map_err(BenchError::write(&path))?;
-    let plot = out.join(SWEEP_PLOT);
-    sweep_plot(&report, &plot)?;
-    eprintln!("wrote {} and {}", path.display(), plot.display());
+    let series = ["native", "liggghts"]
+        .iter()
+        .map(|side| Series {
+            name: side.to_string(),
+            points: side_rows(&report, side)
+                .map(|r| (r.particles as f64, r.particle_steps_per_s))
+                .collect(),
+        })
+        .collect();
+    let title = format!(
+        "{}: DEM throughput against particles ({} steps each)",
+        report.case, report.steps
+    );
+    write_sweep(
+        out,
+        SWEEP_FILE,
+        &report,
+        SWEEP_PLOT,
+        SweepPlot {
+            title,
+            x_label: "particles",
+            y_label: "particle-steps per second (1/s)",
+            series,
+        },
+    )?;
     Ok(report)
 }
 
@@ -160,98 +180,51 @@ pub fn side_rows<'a>(
         .flat_map(move |s| s.report.rows.iter().filter(move |r| r.side == side))
 }
 
-/// The log-log plot: particle-steps per second against particles, one line per side.
-fn sweep_plot(report: &DemSweepReport, path: &Path) -> Result<(), BenchError> {
-    use crate::output::plot::line::{line_plot_svg, PlotOptions, Series};
-    let series: Vec<Series> = ["native", "liggghts"]
-        .iter()
-        .map(|side| Series {
-            name: side.to_string(),
-            points: side_rows(report, side)
-                .map(|r| (r.particles as f64, r.particle_steps_per_s))
-                .collect(),
-        })
-        .filter(|s| !s.points.is_empty())
-        .collect();
-    line_plot_svg(
-        path,
-        &format!(
-            "{}: DEM throughput against particles ({} steps each)",
-            report.case, report.steps
-        ),
-        "particles",
-        "particle-steps per second (1/s)",
-        &series,
-        PlotOptions {
-            log_x: true,
-            log_y: true,
-            markers: true,
-            ..Default::default()
-        },
-    )
-    .map_err(|e| BenchError::Write {
-        path: path.to_path_buf(),
-        reason: e.to_string(),
-    })
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    fn scene_of(text: &str) -> Scene {
-        scene::from_str(text, Path::new("sweep.toml"), &[]).unwrap()
-    }
+    use crate::particles::insert::test_scenes::{scene, BASE};
 
-    const POUR: &str = r#"
-[scene]
-name = "pour"
-duration = 0.1
-[domain]
-min = [0.0, 0.0, 0.0]
-max = [0.1, 0.1, 0.2]
-[materials.glass]
-density = 2500.0
-youngs_modulus = 1e7
-poisson_ratio = 0.3
-restitution = 0.9
-friction = 0.3
+    /// Two groups in the 0.1 m box, the second in the upper half of one side.
+    const GROUPS: &str = r#"
 [[particles]]
 material = "glass"
 count = 20000
 diameter = 0.003
 [[particles]]
-material = "glass"
+material = "steel"
 count = 5000
 diameter = 0.002
-region = { min = [0.0, 0.0, 0.1], max = [0.05, 0.1, 0.2] }
+region = { min = [0.0, 0.0, 0.05], max = [0.05, 0.1, 0.1] }
 "#;
 
     #[test]
     fn the_box_stretches_by_the_cube_root_about_its_lower_corner() {
-        let (n, set) = scaled_overrides(&scene_of(POUR), 2e5).unwrap();
+        let (n, set) = scaled_overrides(&scene(GROUPS), 2e5).unwrap();
         assert_eq!(n, 200_000);
         assert_eq!(
             set,
             [
-                "domain.max=[2e-1,2e-1,4e-1]",
+                "domain.max=[2e-1,2e-1,2e-1]",
                 "particles.0.count=160000",
                 "particles.1.count=40000",
-                "particles.1.region.min=[0e0,0e0,2e-1]",
-                "particles.1.region.max=[1e-1,2e-1,4e-1]",
+                "particles.1.region.min=[0e0,0e0,1e-1]",
+                "particles.1.region.max=[1e-1,2e-1,2e-1]",
             ]
         );
         // The overrides load: the scaled scene is valid.
-        let scaled = scene::from_str(POUR, Path::new("sweep.toml"), &set).unwrap();
+        let text = format!("{BASE}{GROUPS}");
+        let scaled = scene::from_str(&text, Path::new("sweep.toml"), &set).unwrap();
         assert_eq!(scaled.particles[1].count, 40000);
     }
 
     #[test]
     fn what_does_not_scale_with_the_box_is_refused() {
         let with_wall = format!(
-            "{POUR}\n[[walls]]\ntype = \"plane\"\npoint = [0.0, 0.0, 0.05]\nnormal = [0.0, 0.0, 1.0]\n"
+            "{GROUPS}\n[[walls]]\ntype = \"plane\"\npoint = [0.0, 0.0, 0.05]\nnormal = [0.0, 0.0, 1.0]\n"
         );
-        let err = scaled_overrides(&scene_of(&with_wall), 1e3).unwrap_err();
+        let err = scaled_overrides(&scene(&with_wall), 1e3).unwrap_err();
         assert!(err.contains("[[walls]]"), "{err}");
     }
 }

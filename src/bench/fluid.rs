@@ -10,8 +10,10 @@
 use crate::backends::openfoam::bench::handshake_seconds;
 use crate::bench::error::BenchError;
 use crate::bench::memory::PeakMemory;
+use crate::bench::sweep_output::{write_sweep, SweepPlot};
 use crate::case;
 use crate::engine::{self, FluidBackend, RunOptions};
+use crate::output::plot::line::Series;
 use serde::Serialize;
 use std::path::Path;
 
@@ -316,21 +318,14 @@ pub fn sweep(
         openfoam_max_cells,
         failures,
     };
-    std::fs::create_dir_all(out).map_err(BenchError::write(out))?;
-    let json = serde_json::to_string_pretty(&report).expect("plain data serialises");
-    let path = out.join(SWEEP_FILE);
-    std::fs::write(&path, json).map_err(BenchError::write(&path))?;
-    let plot = out.join(SWEEP_PLOT);
-    sweep_plot(&report, &plot)?;
-    eprintln!("wrote {} and {}", path.display(), plot.display());
+    write_sweep_report(&report, out)?;
     Ok(report)
 }
 
-/// The sweep's log-log plot: cell-steps per second of the fluid step against cells, one
-/// line per side.
-fn sweep_plot(report: &FluidSweepReport, path: &Path) -> Result<(), BenchError> {
-    use crate::output::plot::line::{line_plot_svg, PlotOptions, Series};
-    let series: Vec<Series> = ["native", "openfoam"]
+/// Writes the sweep's [`SWEEP_FILE`] and its log-log [`SWEEP_PLOT`] of cell-steps per second
+/// of the fluid step against cells, one line per side, into `out`.
+fn write_sweep_report(report: &FluidSweepReport, out: &Path) -> Result<(), BenchError> {
+    let series = ["native", "openfoam"]
         .iter()
         .map(|side| Series {
             name: side.to_string(),
@@ -341,28 +336,24 @@ fn sweep_plot(report: &FluidSweepReport, path: &Path) -> Result<(), BenchError> 
                 .map(|r| (r.cells as f64, r.cell_steps_per_s))
                 .collect(),
         })
-        .filter(|s| !s.points.is_empty())
         .collect();
-    line_plot_svg(
-        path,
-        &format!(
-            "{}: fluid step throughput against grid size ({FLUID_BENCH_STEPS} coupled steps each)",
-            report.case
-        ),
-        "cells",
-        "fluid cell-steps per second (1/s)",
-        &series,
-        PlotOptions {
-            log_x: true,
-            log_y: true,
-            markers: true,
-            ..Default::default()
+    let title = format!(
+        "{}: fluid step throughput against grid size ({FLUID_BENCH_STEPS} coupled steps each)",
+        report.case
+    );
+    write_sweep(
+        out,
+        SWEEP_FILE,
+        report,
+        SWEEP_PLOT,
+        SweepPlot {
+            title,
+            x_label: "cells",
+            y_label: "fluid cell-steps per second (1/s)",
+            series,
         },
-    )
-    .map_err(|e| BenchError::Write {
-        path: path.to_path_buf(),
-        reason: e.to_string(),
-    })
+    )?;
+    Ok(())
 }
 
 #[cfg(test)]
@@ -404,7 +395,7 @@ mod sweep_tests {
         };
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join(SWEEP_PLOT);
-        sweep_plot(&report, &path).unwrap();
+        write_sweep_report(&report, dir.path()).unwrap();
         let svg = std::fs::read_to_string(&path).unwrap();
         assert_eq!(svg.matches("<polyline").count(), 2, "{svg}");
         for text in ["native", "openfoam", "cells", "cell-steps per second (1/s)"] {

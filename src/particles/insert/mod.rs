@@ -21,7 +21,7 @@ pub mod rng;
 pub mod room;
 pub mod sizes;
 #[cfg(test)]
-mod test_scenes;
+pub(crate) mod test_scenes;
 #[cfg(test)]
 mod tests;
 
