@@ -15,10 +15,11 @@ use crate::fluid::{FluidCells, FluidSide};
 use crate::grid::{CellIndex, Grid};
 use crate::particles::ParticleState;
 
-/// The spreading's own rayon pool (none for one thread) and its pieces' buffers.
+/// The spreading's rayon pool (the run's shared one, none for one thread) and its pieces'
+/// buffers.
 #[derive(Default)]
 pub(super) struct SpreadThreads {
-    pool: Option<rayon::ThreadPool>,
+    pool: Option<std::sync::Arc<rayon::ThreadPool>>,
     pieces: Vec<ParticleCells>,
 }
 
@@ -27,14 +28,7 @@ impl Coupler {
     /// same for any count, so a pool that cannot start leaves the spreading on the caller's
     /// thread, slower and otherwise unchanged.
     pub fn with_threads(mut self, threads: usize) -> Coupler {
-        self.threads.pool = (threads > 1)
-            .then(|| {
-                rayon::ThreadPoolBuilder::new()
-                    .num_threads(threads)
-                    .build()
-                    .ok()
-            })
-            .flatten();
+        self.threads.pool = crate::machine::shared_pool(threads).ok().flatten();
         self
     }
 

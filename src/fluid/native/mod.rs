@@ -57,8 +57,8 @@
 //!
 //! Threads: the solver runs its costly stages (assembly, momentum predictor, the pressure
 //! solve's product, smoother, transfers and vector updates, the correction and the checks)
-//! on the run's threads (`FluidSpec::threads`, the plan's `threads`) in its own pool, with
-//! results that are the same to the last bit for any thread count (`par`).
+//! on the run's threads (`FluidSpec::threads`, the plan's `threads`), on the process's
+//! shared pool, with results that are the same to the last bit for any thread count (`par`).
 //!
 //! Rooms: [`setup`] (from the spec to the fields), [`step`] (one PISO step), [`limits`]
 //! (time-step limits, Courant number, the checks of the exchange), `faces`, `momentum`,
@@ -136,7 +136,7 @@ pub struct NativeFluid {
     identity: Vec<bool>,
     matrix: PressureMatrix,
     pcg: PcgSolver,
-    /// The solver's threads (its own pool when more than one).
+    /// The solver's threads (the shared pool when more than one).
     threads: par::Threads,
     velocity: Vec<Vec3>,
     pressure_gradient: Vec<Vec3>,

@@ -1,4 +1,4 @@
-//! The native fluid's threads: its own rayon pool of the run's thread count (none for one
+//! The native fluid's threads: the rayon pool of the run's thread count (none for one
 //! thread, so the sequential path has no overhead), and the building blocks every threaded
 //! loop of the solver is made of, all chosen so that the result is the same to the last
 //! bit for any thread count:
@@ -15,8 +15,10 @@
 //!   on the grid only, and grids below [`SLABS_FROM`] unknowns keep the plain
 //!   lexicographic sweep.
 //!
-//! rayon (already the DEM's) runs the pieces: a pool per side, so the two sides never know
-//! each other.
+//! rayon (already the DEM's) runs the pieces, on the process's pool of the run's thread count
+//! ([`crate::machine::shared_pool`]: the DEM's and the coupling's too, so that idle workers
+//! of one do not compete with the others for the cores); the sides still never know each
+//! other.
 
 use rayon::prelude::*;
 use std::marker::PhantomData;
@@ -33,7 +35,7 @@ pub(crate) const SLAB: usize = 4;
 /// below, lexicographic and sequential (threads would not pay there).
 pub(crate) const SLABS_FROM: usize = 4096;
 
-/// The fluid's threads: a pool when there are more than one.
+/// The fluid's threads: the shared pool when there are more than one.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Threads {
     pool: Option<Arc<rayon::ThreadPool>>,
@@ -42,16 +44,9 @@ pub(crate) struct Threads {
 impl Threads {
     /// `threads` threads (0 or 1: none, the caller's).
     pub fn new(threads: usize) -> Result<Threads, rayon::ThreadPoolBuildError> {
-        let pool = if threads > 1 {
-            Some(Arc::new(
-                rayon::ThreadPoolBuilder::new()
-                    .num_threads(threads)
-                    .build()?,
-            ))
-        } else {
-            None
-        };
-        Ok(Threads { pool })
+        Ok(Threads {
+            pool: crate::machine::shared_pool(threads)?,
+        })
     }
 
     /// How the loops run: in parallel when there is a pool.

@@ -36,7 +36,7 @@ pub struct NativeDem {
     pub(super) wall_geometry: Vec<WallGeometry>,
     /// What each thread adds to rows beyond its chunk of the pair loop (threads > 1 only).
     pub(super) spills: Vec<crate::particles::native::spill::Spill>,
-    pub(super) pool: Option<rayon::ThreadPool>,
+    pub(super) pool: Option<std::sync::Arc<rayon::ThreadPool>>,
     pub(super) step: u64,
     pub(super) start_time: f64,
     pub(super) diagnostics: ContactDiagnostics,
@@ -82,18 +82,9 @@ impl NativeDem {
             material: init.material.clone(),
         };
         let wall_geometry = cfg.walls.iter().map(|w| w.geometry).collect();
-        let pool = if cfg.threads > 1 {
-            Some(
-                rayon::ThreadPoolBuilder::new()
-                    .num_threads(cfg.threads)
-                    .build()
-                    .map_err(|e| {
-                        DemError::Checkpoint(format!("cannot start {} threads: {e}", cfg.threads))
-                    })?,
-            )
-        } else {
-            None
-        };
+        let pool = crate::machine::shared_pool(cfg.threads).map_err(|e| {
+            DemError::Checkpoint(format!("cannot start {} threads: {e}", cfg.threads))
+        })?;
         let mut dem = NativeDem {
             force: vec![[0.0; 3]; n],
             torque: if cfg.rotation {
@@ -245,7 +236,7 @@ impl NativeDem {
         }
 
         // First half kick and drift (one pass without fluid forces).
-        let pool = self.pool.as_ref();
+        let pool = self.pool.as_deref();
         if self.fluid.is_some() {
             self.kick(half, true);
             for (x, v) in self.state.position.iter_mut().zip(&self.state.velocity) {
@@ -277,7 +268,7 @@ impl NativeDem {
                 &self.torque,
                 &self.inv_inertia,
                 half,
-                self.pool.as_ref(),
+                self.pool.as_deref(),
             );
             t = self.clock.record(Stage::Rotation, t);
         }
@@ -313,7 +304,7 @@ impl NativeDem {
                 self.cfg.gravity,
                 self.cfg.has_gravity,
                 self.cfg.speed_bound,
-                self.pool.as_ref(),
+                self.pool.as_deref(),
             )
         };
         t = self.clock.record(Stage::Integrate, t);
@@ -323,7 +314,7 @@ impl NativeDem {
                 &self.torque,
                 &self.inv_inertia,
                 half,
-                self.pool.as_ref(),
+                self.pool.as_deref(),
             );
             t = self.clock.record(Stage::Rotation, t);
         }
@@ -402,9 +393,9 @@ impl NativeDem {
             *t = self.clock.record(Stage::Walls, *t);
         }
         if let Some(f) = &self.fluid {
-            add_rows_on(&mut self.force, &f.explicit, self.pool.as_ref());
+            add_rows_on(&mut self.force, &f.explicit, self.pool.as_deref());
             if self.cfg.rotation {
-                add_rows_on(&mut self.torque, &f.explicit_torque, self.pool.as_ref());
+                add_rows_on(&mut self.torque, &f.explicit_torque, self.pool.as_deref());
             }
             *t = self.clock.record(Stage::FluidForces, *t);
         }
