@@ -10,9 +10,8 @@
 use crate::bench::dem::{self, BenchReport, BenchRow};
 use crate::bench::error::BenchError;
 use crate::bench::sweep_output::{write_sweep, SweepPlot};
-use crate::case::CaseError;
 use crate::output::plot::line::Series;
-use crate::scene::{self, Scene};
+use crate::scene::Scene;
 use serde::Serialize;
 use std::path::Path;
 
@@ -106,8 +105,7 @@ pub fn sweep(
     steps: u64,
     out: &Path,
 ) -> Result<DemSweepReport, BenchError> {
-    let sc = scene::load(case, set).map_err(CaseError::from)?;
-    let (_, plan0) = crate::case::load(case, set)?;
+    let (sc, plan0) = crate::case::load(case, set)?;
     let refuse = |reason: String| BenchError::Sweep {
         case: case.to_path_buf(),
         reason,
@@ -215,7 +213,7 @@ region = { min = [0.0, 0.0, 0.05], max = [0.05, 0.1, 0.1] }
         );
         // The overrides load: the scaled scene is valid.
         let text = format!("{BASE}{GROUPS}");
-        let scaled = scene::from_str(&text, Path::new("sweep.toml"), &set).unwrap();
+        let scaled = crate::scene::from_str(&text, Path::new("sweep.toml"), &set).unwrap();
         assert_eq!(scaled.particles[1].count, 40000);
     }
 
